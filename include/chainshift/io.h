@@ -1,0 +1,58 @@
+// Reading and writing characters and clips: glTF 2.0 (.gltf, .glb) and BVH.
+//
+// Every reader rejects bad input (truncated files, wrong counts, out-of-range indices, NaN/Inf,
+// cycles, missing buffers, duplicate joint names) with an Error whose message starts with the file
+// name and names the element and the problem. Writers write to a temporary file in the output's
+// folder and rename it into place, so a failure never leaves a partial output file.
+#pragma once
+
+#include <span>
+#include <string>
+#include <variant>
+
+#include "chainshift/character.h"
+#include "chainshift/error.h"
+
+namespace chainshift::io {
+
+using Status = Result<std::monostate>;
+inline Status ok_status() { return Status(std::monostate{}); }
+
+// By extension: .gltf / .glb -> read_gltf, .bvh -> read_bvh.
+Result<Character> load_character(const std::string& path);
+
+// glTF 2.0. Picks the skin whose joints drive the most animation channels (ties: the most joints,
+// then the first) and says which in Character::notes. Inverse bind matrices are read in world space
+// or in the skinned mesh node's space, whichever puts the bind pose where the node hierarchy does.
+// Every animation becomes a Clip (channels on joint and ancestor nodes; other channels and morph
+// weights stay in the asset for export).
+Result<Character> read_gltf(const std::string& path);
+
+// BVH: ROOT / JOINT / End Site, OFFSET, CHANNELS (3 or 6, any order), MOTION. End Sites become leaf
+// joints flagged end_site. Position channels replace the OFFSET; rotations compose in the listed
+// order, in degrees. One clip, named after the file stem, frame k at k x frame time. A Frames count
+// that disagrees with the rows present is a note (the rows present are used), not an error.
+Result<Character> read_bvh(const std::string& path);
+
+// Writes `target` back with every original element of its asset (meshes, materials, images,
+// skins, other animations) plus `new_clips` as new animations (LINEAR samplers, times in seconds).
+// Output kind by extension: .glb (one binary file) or .gltf (JSON + a .bin named after it, images
+// copied beside it). A target read from BVH is written as a skeleton-only glTF.
+Status write_gltf(const Character& target, std::span<const Clip> new_clips, const std::string& out_path);
+
+struct BvhWriteOptions {
+  std::string rotation_order = "ZYX";  // any permutation of X, Y, Z: channels listed in this order
+  enum class Positions { kRoot, kAll, kAnimated } positions = Positions::kAnimated;
+  float frame_time = 0.0f;  // seconds; 0 = from the spacing of dense.times (1/30 s for one frame)
+};
+
+// Writes `skeleton` (OFFSETs from its rest pose; End Site joints as End Sites, other leaves get an
+// End Site continuing their incoming bone) and the frames of `dense` (local poses of `skeleton`).
+// Scale is not representable in BVH and is dropped. The BVH root absorbs the ancestor nodes.
+Status write_bvh(const Skeleton& skeleton, const DenseClip& dense, const std::string& out_path,
+                 const BvhWriteOptions& options = {});
+
+// Writes `bytes` to `path` through a temporary file in the same folder and a rename.
+Status write_file_atomically(const std::string& path, std::string_view bytes);
+
+}  // namespace chainshift::io

@@ -1,0 +1,21 @@
+#!/usr/bin/env bash
+# Installs what chainshift needs on Debian 12, only what is missing (fast on a second run).
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+packages=(cmake g++ make libglm-dev libtinygltf-dev nlohmann-json3-dev libcli11-dev googletest libgtest-dev
+          libbenchmark-dev libvulkan-dev mesa-vulkan-drivers glslang-tools vulkan-validationlayers)
+missing=()
+for p in "${packages[@]}"; do
+  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+done
+if [ ${#missing[@]} -gt 0 ]; then
+  echo "setup: installing ${missing[*]}"
+  SUDO=""
+  [ "$(id -u)" -ne 0 ] && SUDO=sudo
+  export DEBIAN_FRONTEND=noninteractive
+  $SUDO apt-get update -qq
+  $SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}" >/dev/null
+fi
+# The Khronos glTF validator, for the tests that check written files.
+bash tests/tools/setup.sh

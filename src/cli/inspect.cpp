@@ -1,0 +1,100 @@
+// chainshift inspect FILE [--clip NAME] [--json]
+#include <cstdio>
+#include <iostream>
+#include <memory>
+
+#include <nlohmann/json.hpp>
+
+#include "chainshift/io.h"
+#include "commands.h"
+
+namespace chainshift::cli {
+
+namespace {
+
+struct InspectOptions {
+  std::string file;
+  std::string clip;
+  bool json = false;
+};
+
+int count_keyed_channels(const Clip& clip) { return static_cast<int>(clip.channels.size()); }
+
+void run_inspect(const InspectOptions& o) {
+  Character ch = io::load_character(o.file).take();
+  const Skeleton& s = ch.skeleton;
+  std::vector<const Clip*> clips;
+  if (!o.clip.empty()) {
+    const int c = ch.find_clip(o.clip);
+    if (c < 0) throw Error(o.file + ": no clip named '" + o.clip + "'");
+    clips.push_back(&ch.clips[c]);
+  } else {
+    for (const Clip& c : ch.clips) clips.push_back(&c);
+  }
+  const float height = rest_height(s);
+  const std::string units = ch.format == FileFormat::kGltf ? "metres" : "file units (BVH states none)";
+  int end_sites = 0;
+  for (auto e : s.end_site) end_sites += e;
+
+  if (o.json) {
+    nlohmann::json j;
+    j["file"] = o.file;
+    j["format"] = ch.format == FileFormat::kGltf ? "gltf" : "bvh";
+    j["joints"] = nlohmann::json::array();
+    for (int i = 0; i < s.joint_count(); ++i)
+      j["joints"].push_back({{"name", s.names[i]},
+                             {"parent", s.parents[i] < 0 ? nlohmann::json(nullptr) : nlohmann::json(s.names[s.parents[i]])},
+                             {"deforms", s.deforms[i] != 0},
+                             {"end_site", s.end_site[i] != 0}});
+    j["joint_count"] = s.joint_count() - end_sites;
+    j["end_sites"] = end_sites;
+    j["root"] = s.names[0];
+    j["up"] = "+Y";
+    j["units"] = units;
+    j["height"] = height;
+    j["clips"] = nlohmann::json::array();
+    for (const Clip* c : clips)
+      j["clips"].push_back({{"name", c->name},
+                            {"channels", count_keyed_channels(*c)},
+                            {"frames", c->frame_times.size()},
+                            {"fps", c->nominal_fps()},
+                            {"duration", c->duration}});
+    j["chains"] = nlohmann::json::array();
+    j["notes"] = ch.notes;
+    std::cout << j.dump(2) << "\n";
+    return;
+  }
+
+  std::printf("%s (%s)\n", o.file.c_str(), ch.format == FileFormat::kGltf ? "glTF" : "BVH");
+  std::printf("joints: %d (+%d End Sites), root '%s', up +Y, units %s, height %.4g\n", s.joint_count() - end_sites,
+              end_sites, s.names[0].c_str(), units.c_str(), height);
+  if (!s.ancestors.empty()) {
+    std::printf("above the root:");
+    for (const auto& a : s.ancestors) std::printf(" '%s'", a.name.c_str());
+    std::printf("\n");
+  }
+  std::vector<int> depth(s.joint_count(), 0);
+  for (int i = 0; i < s.joint_count(); ++i) {
+    if (s.parents[i] >= 0) depth[i] = depth[s.parents[i]] + 1;
+    std::printf("  %*s%s%s%s\n", 2 * depth[i], "", s.names[i].c_str(), s.end_site[i] ? " (End Site)" : "",
+                (s.has_meshes && !s.deforms[i] && !s.end_site[i]) ? " (deforms nothing)" : "");
+  }
+  std::printf("clips: %zu\n", clips.size());
+  for (const Clip* c : clips)
+    std::printf("  %-28s channels %3d  frames %5zu  fps %6.2f  duration %.4f s\n", c->name.c_str(),
+                count_keyed_channels(*c), c->frame_times.size(), c->nominal_fps(), c->duration);
+  for (const auto& n : ch.notes) std::printf("note: %s\n", n.c_str());
+}
+
+}  // namespace
+
+void register_inspect(CLI::App& app) {
+  auto opts = std::make_shared<InspectOptions>();
+  CLI::App* sub = app.add_subcommand("inspect", "Show a character's skeleton, clips and chains");
+  sub->add_option("file", opts->file, "glTF (.gltf/.glb) or BVH file")->required();
+  sub->add_option("--clip", opts->clip, "Show only this clip");
+  sub->add_flag("--json", opts->json, "Print one JSON object");
+  sub->callback([opts] { run_inspect(*opts); });
+}
+
+}  // namespace chainshift::cli
