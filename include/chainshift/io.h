@@ -12,6 +12,7 @@
 
 #include "chainshift/character.h"
 #include "chainshift/error.h"
+#include "chainshift/matching.h"
 
 namespace chainshift::io {
 
@@ -54,5 +55,22 @@ Status write_bvh(const Skeleton& skeleton, const DenseClip& dense, const std::st
 
 // Writes `bytes` to `path` through a temporary file in the same folder and a rename.
 Status write_file_atomically(const std::string& path, std::string_view bytes);
+
+// ---- Armature and mapping files (JSON) ----
+
+// {"chains":[{"name","root","end"}], "controls":[names], "attach":{"control":"limb joint"},
+//  "rename":{"old":"new"}}. Unknown keys are an error.
+Result<ArmatureEdits> read_armature_file(const std::string& path);
+
+// The mapping document: {"source", "target", "pairs":[{"target_chain","source_chain"|null,"score",
+// "confidence"}], "chains":{"source":[{"name","joints":[names, chain root first],"virtual_end"?}],
+// "target":[...]}}.
+std::string mapping_to_json(const std::string& source_file, const Rig& source, const std::string& target_file,
+                            const Rig& target, const ChainMapping& mapping);
+Status write_mapping(const std::string& path, const std::string& source_file, const Rig& source,
+                     const std::string& target_file, const Rig& target, const ChainMapping& mapping);
+// Reads a (possibly hand-edited) mapping and uses it as is: the rigs' chains are replaced by the
+// file's chain lists and the pairs by the file's pairs. Unknown chain or joint names are an Error.
+Result<ChainMapping> read_mapping(const std::string& path, Rig& source, Rig& target);
 
 }  // namespace chainshift::io

@@ -6,5 +6,6 @@
 namespace chainshift::cli {
 
 void register_inspect(CLI::App& app);
+void register_match(CLI::App& app);
 
 }  // namespace chainshift::cli

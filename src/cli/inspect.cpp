@@ -5,6 +5,8 @@
 
 #include <nlohmann/json.hpp>
 
+#include "chainshift/armature.h"
+#include "chainshift/canonical.h"
 #include "chainshift/io.h"
 #include "commands.h"
 
@@ -35,6 +37,13 @@ void run_inspect(const InspectOptions& o) {
   const std::string units = ch.format == FileFormat::kGltf ? "metres" : "file units (BVH states none)";
   int end_sites = 0;
   for (auto e : s.end_site) end_sites += e;
+  const Armature arm = build_armature(ch);
+  const CanonicalFrame frame = canonical_frame(s, arm);
+  auto chain_joints = [&](const Chain& c) {
+    std::vector<std::string> names;
+    for (int j : c.nodes()) names.push_back(s.names[j]);
+    return names;
+  };
 
   if (o.json) {
     nlohmann::json j;
@@ -60,6 +69,18 @@ void run_inspect(const InspectOptions& o) {
                             {"fps", c->nominal_fps()},
                             {"duration", c->duration}});
     j["chains"] = nlohmann::json::array();
+    for (const Chain& c : arm.chains)
+      j["chains"].push_back({{"name", c.name},
+                             {"joints", chain_joints(c)},
+                             {"virtual_end", c.virtual_end >= 0 ? nlohmann::json(s.names[c.virtual_end]) : nlohmann::json(nullptr)},
+                             {"parent", c.parent_chain >= 0 ? nlohmann::json(arm.chains[c.parent_chain].name) : nlohmann::json(nullptr)},
+                             {"length", c.length}});
+    j["pelvis"] = s.names[arm.pelvis];
+    j["canonical"] = {{"up", {frame.up.x, frame.up.y, frame.up.z}},
+                      {"forward", {frame.forward.x, frame.forward.y, frame.forward.z}},
+                      {"left", {frame.left.x, frame.left.y, frame.left.z}},
+                      {"height", frame.height},
+                      {"forward_from_cue", frame.forward_from_cue}};
     j["notes"] = ch.notes;
     std::cout << j.dump(2) << "\n";
     return;
@@ -83,7 +104,16 @@ void run_inspect(const InspectOptions& o) {
   for (const Clip* c : clips)
     std::printf("  %-28s channels %3d  frames %5zu  fps %6.2f  duration %.4f s\n", c->name.c_str(),
                 count_keyed_channels(*c), c->frame_times.size(), c->nominal_fps(), c->duration);
+  std::printf("chains: %zu (pelvis '%s'), facing (%.2f, %.2f, %.2f)%s\n", arm.chains.size(), s.names[arm.pelvis].c_str(),
+              frame.forward.x, frame.forward.y, frame.forward.z, frame.forward_from_cue ? "" : " (file convention)");
+  for (const Chain& c : arm.chains) {
+    std::printf("  %-24s |C| %8.4g  ", c.name.c_str(), c.length);
+    for (const auto& name : chain_joints(c)) std::printf(" %s", name.c_str());
+    if (c.virtual_end >= 0) std::printf("  (virtual end)");
+    std::printf("\n");
+  }
   for (const auto& n : ch.notes) std::printf("note: %s\n", n.c_str());
+  for (const auto& n : frame.notes) std::printf("note: %s\n", n.c_str());
 }
 
 }  // namespace

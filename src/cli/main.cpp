@@ -8,6 +8,7 @@ int main(int argc, char** argv) {
   CLI::App app{"chainshift: kinematic-chain motion retargeting"};
   app.require_subcommand(1);
   chainshift::cli::register_inspect(app);
+  chainshift::cli::register_match(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

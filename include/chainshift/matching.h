@@ -1,0 +1,68 @@
+// Chain matching (METHOD §3): a closeness score between every source and target chain, computed on
+// rest positions in each character's canonical frame, and the one-to-one assignment (Hungarian
+// algorithm) that maximises the total score.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include <glm/glm.hpp>
+
+#include "chainshift/armature.h"
+#include "chainshift/canonical.h"
+
+namespace chainshift {
+
+// A character ready to be matched: skeleton, chains and canonical frame.
+struct Rig {
+  const Skeleton* skeleton = nullptr;
+  Armature armature;
+  CanonicalFrame frame;
+};
+
+// Builds chains and the canonical frame. `character` must outlive the Rig.
+Rig make_rig(const Character& character, const ArmatureOptions& armature = {}, const CanonicalOptions& canonical = {});
+
+struct MatchWeights {
+  float root = 1.0f;
+  float end = 1.0f;
+  float dir = 1.0f;
+  float median = 1.0f;
+  float name = 0.1f;       // geometry decides, names break ties
+  float min_score = 2.0f;  // pairs scoring below this stay unmatched (the root pair never does)
+};
+
+// Parses "root=1,end=1,dir=1,median=1,name=0.1,min=2" (any subset). Throws Error on bad input.
+MatchWeights parse_weights(const std::string& text, MatchWeights base = {});
+
+// Canonical-frame features of one chain (units of character height).
+struct ChainFeatures {
+  glm::vec3 root{0.0f}, end{0.0f}, dir{0.0f}, median{0.0f};
+};
+ChainFeatures chain_features(const Rig& rig, int chain);
+
+// Tokenised name similarity in [-1, 1]: Jaccard overlap of the name tokens apart from side markers
+// (left/right, l/r, L/R prefixes), and -1 when the two names are on opposite sides.
+float name_similarity(const std::string& a, const std::string& b);
+
+float chain_score(const Rig& source, int source_chain, const Rig& target, int target_chain, const MatchWeights& w);
+
+struct ChainPair {
+  int target_chain = -1;
+  int source_chain = -1;  // -1: unmatched
+  float score = 0.0f;
+  // score minus the best score of any other source chain for this target chain; negative when the
+  // target's favourite went elsewhere.
+  float confidence = 0.0f;
+};
+
+struct ChainMapping {
+  std::vector<ChainPair> pairs;  // one per target chain, in target chain order
+  int source_of(int target_chain) const { return pairs[target_chain].source_chain; }
+};
+
+// Scores every pair (rows: target chains, columns: source chains), forces the root chains together,
+// solves the assignment and drops pairs below w.min_score.
+ChainMapping match_chains(const Rig& source, const Rig& target, const MatchWeights& w = {});
+
+}  // namespace chainshift

@@ -1,0 +1,38 @@
+#include "rig_options.h"
+
+#include "chainshift/io.h"
+
+namespace chainshift::cli {
+
+void RigArgs::add_to(CLI::App* app, const std::string& suffix, const std::string& who) {
+  app->add_option("--armature" + suffix, armature_file, "Armature JSON file editing the " + who + "'s chains");
+  app->add_option("--controls-from" + suffix, controls_from,
+                  "Skinned file of the same rig: joints it lacks or does not deform are the " + who + "'s control bones");
+  app->add_option("--up" + suffix, up, "The " + who + "'s up axis (+X, -Y, +Z, ...); default +Y");
+  app->add_option("--forward" + suffix, forward, "The " + who + "'s facing axis; default: detected");
+  app->add_option("--units" + suffix, units, "Metres per file unit of the " + who + " (reporting only)");
+  app->add_flag("--keep-control-bones" + suffix, keep_control_bones, "Do not skip the " + who + "'s control bones");
+}
+
+Rig RigArgs::build(const Character& character, std::shared_ptr<Character>& reference_holder) const {
+  ArmatureOptions ao;
+  ao.skip_control_bones = !keep_control_bones;
+  if (!armature_file.empty()) ao.edits = io::read_armature_file(armature_file).take();
+  if (!controls_from.empty()) {
+    reference_holder = std::make_shared<Character>(io::load_character(controls_from).take());
+    ao.reference = &reference_holder->skeleton;
+  }
+  CanonicalOptions co;
+  if (!up.empty()) {
+    co.up = parse_axis(up);
+    if (!co.up) throw Error("--up: '" + up + "' is not an axis (use +X, -Y, +Z, ...)");
+  }
+  if (!forward.empty()) {
+    co.forward = parse_axis(forward);
+    if (!co.forward) throw Error("--forward: '" + forward + "' is not an axis (use +X, -Y, +Z, ...)");
+  }
+  if (units > 0.0f) co.units = units;
+  return make_rig(character, ao, co);
+}
+
+}  // namespace chainshift::cli

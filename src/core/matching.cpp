@@ -1,0 +1,162 @@
+#include "chainshift/matching.h"
+
+#include <algorithm>
+#include <cctype>
+#include <cmath>
+#include <set>
+#include <sstream>
+
+#include "chainshift/error.h"
+#include "chainshift/hungarian.h"
+
+namespace chainshift {
+
+MatchWeights parse_weights(const std::string& text, MatchWeights w) {
+  std::stringstream ss(text);
+  std::string item;
+  while (std::getline(ss, item, ',')) {
+    if (item.empty()) continue;
+    const auto eq = item.find('=');
+    if (eq == std::string::npos) throw Error("--weights: '" + item + "' is not key=value");
+    const std::string key = item.substr(0, eq);
+    float value = 0.0f;
+    try {
+      size_t used = 0;
+      value = std::stof(item.substr(eq + 1), &used);
+      if (used != item.size() - eq - 1 || !std::isfinite(value)) throw std::invalid_argument("");
+    } catch (const std::exception&) {
+      throw Error("--weights: '" + item + "' has no valid number");
+    }
+    if (key == "root") w.root = value;
+    else if (key == "end") w.end = value;
+    else if (key == "dir") w.dir = value;
+    else if (key == "median") w.median = value;
+    else if (key == "name") w.name = value;
+    else if (key == "min" || key == "min_score") w.min_score = value;
+    else throw Error("--weights: unknown weight '" + key + "' (root, end, dir, median, name, min)");
+  }
+  return w;
+}
+
+Rig make_rig(const Character& character, const ArmatureOptions& armature, const CanonicalOptions& canonical) {
+  Rig rig;
+  rig.skeleton = &character.skeleton;
+  rig.armature = build_armature(character, armature);
+  rig.frame = canonical_frame(character.skeleton, rig.armature, canonical);
+  return rig;
+}
+
+ChainFeatures chain_features(const Rig& rig, int chain) {
+  const Chain& c = rig.armature.chains[chain];
+  const std::vector<int> nodes = c.nodes();
+  std::vector<glm::vec3> q;
+  for (int j : nodes) q.push_back(rig.frame.point(glm::vec3(rig.skeleton->bind_world[j][3])));
+  ChainFeatures f;
+  f.root = q.front();
+  f.end = q.back();
+  const glm::vec3 d = f.end - f.root;
+  f.dir = glm::length(d) > 1e-6f ? d / glm::length(d) : glm::vec3(0.0f);
+  float total = 0.0f;
+  for (size_t k = 1; k < q.size(); ++k) total += glm::length(q[k] - q[k - 1]);
+  f.median = q.front();
+  float walked = 0.0f;
+  for (size_t k = 1; k < q.size(); ++k) {
+    const float len = glm::length(q[k] - q[k - 1]);
+    if (walked + len >= total / 2 && len > 0.0f) {
+      f.median = q[k - 1] + (q[k] - q[k - 1]) * ((total / 2 - walked) / len);
+      break;
+    }
+    walked += len;
+  }
+  return f;
+}
+
+namespace {
+
+std::vector<std::string> tokens(const std::string& name) {
+  std::vector<std::string> out;
+  std::string cur;
+  auto flush = [&] {
+    if (!cur.empty()) out.push_back(cur), cur.clear();
+  };
+  for (size_t i = 0; i < name.size(); ++i) {
+    const unsigned char c = static_cast<unsigned char>(name[i]);
+    if (!std::isalnum(c)) {
+      flush();
+      continue;
+    }
+    if (!cur.empty()) {
+      const unsigned char prev = static_cast<unsigned char>(name[i - 1]);
+      const bool lower_to_upper = std::islower(prev) && std::isupper(c);
+      const bool digit_edge = std::isdigit(prev) != std::isdigit(c);
+      // "LHip": an upper-case letter followed by upper+lower starts a new token.
+      const bool acronym_end = std::isupper(prev) && std::isupper(c) && i + 1 < name.size() &&
+                               std::islower(static_cast<unsigned char>(name[i + 1]));
+      if (lower_to_upper || digit_edge || acronym_end) flush();
+    }
+    cur.push_back(static_cast<char>(std::tolower(c)));
+  }
+  flush();
+  return out;
+}
+
+int side_of(std::vector<std::string>& toks) {
+  int side = 0;
+  std::vector<std::string> rest;
+  for (const std::string& t : toks) {
+    if (t == "l" || t == "left") side = side ? side : 1;
+    else if (t == "r" || t == "right") side = side ? side : -1;
+    else rest.push_back(t);
+  }
+  toks = rest;
+  return side;
+}
+
+}  // namespace
+
+float name_similarity(const std::string& a, const std::string& b) {
+  std::vector<std::string> ta = tokens(a), tb = tokens(b);
+  const int sa = side_of(ta), sb = side_of(tb);
+  if (sa && sb && sa != sb) return -1.0f;
+  const std::set<std::string> A(ta.begin(), ta.end()), B(tb.begin(), tb.end());
+  if (A.empty() && B.empty()) return sa == sb ? 1.0f : 0.0f;
+  size_t common = 0;
+  for (const auto& t : A) common += B.count(t);
+  return static_cast<float>(common) / static_cast<float>(A.size() + B.size() - common);
+}
+
+float chain_score(const Rig& source, int sc, const Rig& target, int tc, const MatchWeights& w) {
+  const ChainFeatures s = chain_features(source, sc), t = chain_features(target, tc);
+  float score = w.root / (1.0f + glm::length(s.root - t.root)) + w.end / (1.0f + glm::length(s.end - t.end)) +
+                w.dir * glm::dot(s.dir, t.dir) + w.median / (1.0f + glm::length(s.median - t.median));
+  if (w.name != 0.0f)
+    score += w.name * name_similarity(source.armature.chains[sc].name, target.armature.chains[tc].name);
+  return score;
+}
+
+ChainMapping match_chains(const Rig& source, const Rig& target, const MatchWeights& w) {
+  const int ns = static_cast<int>(source.armature.chains.size());
+  const int nt = static_cast<int>(target.armature.chains.size());
+  std::vector<double> score(static_cast<size_t>(nt) * ns);
+  for (int t = 0; t < nt; ++t)
+    for (int s = 0; s < ns; ++s) score[static_cast<size_t>(t) * ns + s] = chain_score(source, s, target, t, w);
+  const Assignment a = solve_assignment_max_with_forced(score, nt, ns, {{0, 0}});
+  ChainMapping m;
+  m.pairs.resize(nt);
+  for (int t = 0; t < nt; ++t) {
+    ChainPair& p = m.pairs[t];
+    p.target_chain = t;
+    const int s = a.row_to_col[t];
+    if (s < 0) continue;
+    p.score = static_cast<float>(score[static_cast<size_t>(t) * ns + s]);
+    if (t != 0 && p.score < w.min_score) continue;
+    p.source_chain = s;
+    double other = -1e30;
+    for (int k = 0; k < ns; ++k)
+      if (k != s) other = std::max(other, score[static_cast<size_t>(t) * ns + k]);
+    p.confidence = ns > 1 ? static_cast<float>(p.score - other) : p.score;
+  }
+  return m;
+}
+
+}  // namespace chainshift
