@@ -55,7 +55,8 @@ if(CHAINSHIFT_BUILD_TESTS)
 
   file(GLOB CORE_TESTS CONFIGURE_DEPENDS tests/core/*.cpp)
   add_executable(core_tests ${CORE_TESTS})
-  target_link_libraries(core_tests PRIVATE chainshift_core GTest::gtest_main chainshift_warnings)
+  # Core tests run the algorithms on the real characters, so they read files through chainshift_io.
+  target_link_libraries(core_tests PRIVATE chainshift_io GTest::gtest_main chainshift_warnings)
   target_compile_definitions(core_tests PRIVATE CHAINSHIFT_TEST_DATA_DIR="${CHAINSHIFT_TEST_DATA_DIR}")
   gtest_discover_tests(core_tests DISCOVERY_TIMEOUT 60)
 

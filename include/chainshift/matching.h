@@ -62,7 +62,9 @@ struct ChainMapping {
 };
 
 // Scores every pair (rows: target chains, columns: source chains), forces the root chains together,
-// solves the assignment and drops pairs below w.min_score.
+// and solves the assignment that maximises the total excess of the scores over w.min_score (a pair
+// below it counts as unmatched, so weak pairs cannot outvote a strong one); pairs below
+// w.min_score are left unmatched, the root pair excepted.
 ChainMapping match_chains(const Rig& source, const Rig& target, const MatchWeights& w = {});
 
 }  // namespace chainshift

@@ -140,7 +140,12 @@ ChainMapping match_chains(const Rig& source, const Rig& target, const MatchWeigh
   std::vector<double> score(static_cast<size_t>(nt) * ns);
   for (int t = 0; t < nt; ++t)
     for (int s = 0; s < ns; ++s) score[static_cast<size_t>(t) * ns + s] = chain_score(source, s, target, t, w);
-  const Assignment a = solve_assignment_max_with_forced(score, nt, ns, {{0, 0}});
+  // The assignment maximises the excess over min_score: a pair below the threshold is worth no more
+  // than leaving both chains unmatched, so two weak pairs cannot outvote one strong pair (a thumb
+  // taking the spine so that the spine can take a one-joint pelvis bone).
+  std::vector<double> excess(score.size());
+  for (size_t k = 0; k < score.size(); ++k) excess[k] = std::max(0.0, score[k] - w.min_score);
+  const Assignment a = solve_assignment_max_with_forced(excess, nt, ns, {{0, 0}});
   ChainMapping m;
   m.pairs.resize(nt);
   for (int t = 0; t < nt; ++t) {
