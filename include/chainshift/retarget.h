@@ -1,0 +1,144 @@
+// The retargeter (METHOD §4-§6): settings, the compiled RetargetPlan, and the CPU evaluation.
+//
+// Flow: (source Rig, target Rig, ChainMapping, RetargetSettings) --compile_plan--> RetargetPlan
+// (flat, immutable); RetargetPlan + source local poses --CpuRetargeter--> target local poses.
+// All positions are world space of the respective file; tolerances are fractions of height.
+#pragma once
+
+#include <map>
+#include <optional>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "chainshift/clip.h"
+#include "chainshift/ik.h"
+#include "chainshift/matching.h"
+
+namespace chainshift {
+
+enum class Anchor { kRelative, kWorld };
+enum class FloorMode { kAuto, kWorld, kClip };
+enum class RestAlignment { kAlign, kNone };
+
+// Per-chain IK and scaling settings (METHOD §5).
+struct ChainSettings {
+  bool ik = true;
+  Solver solver = Solver::kFabrik;
+  int iterations = 16;
+  float tolerance = 1e-4f;  // fraction of the chain length
+  float d = 1.0f;           // 0: keep the source's offset (relative to height); 1: scale it to the target's proportions
+  Anchor anchor = Anchor::kRelative;
+};
+
+struct RootMotionSettings {
+  FloorMode floor = FloorMode::kAuto;
+  float horizontal_scale = 1.0f;
+  float vertical_scale = 1.0f;
+  bool in_place = false;  // drop the horizontal displacement
+};
+
+struct RetargetSettings {
+  ChainSettings defaults;
+  std::map<std::string, ChainSettings> chains;  // per target chain name, fully resolved
+  RootMotionSettings root;
+  RestAlignment alignment = RestAlignment::kAlign;
+  float fps = 0.0f;  // output rate; 0 = the source clip's own frame times
+
+  const ChainSettings& for_chain(const std::string& name) const {
+    auto it = chains.find(name);
+    return it == chains.end() ? defaults : it->second;
+  }
+};
+
+// Joint indexing for one matched chain pair (METHOD §4): target node i takes source node
+// source_node[i]; nodes are runs of coincident joints, represented by their distal joint.
+struct JointPairing {
+  std::vector<std::vector<int>> target_nodes;  // joints per node (virtual end included as its own node)
+  std::vector<std::vector<int>> source_nodes;
+  std::vector<int> source_node;                // per target node: index into source_nodes
+  int target_ankle = -1, source_ankle = -1;    // node indices when both chains are legs
+};
+
+JointPairing pair_joints(const Rig& source, int source_chain, const Rig& target, int target_chain);
+
+// Everything per (source, target, mapping, settings) that a frame evaluation needs, in flat tables.
+struct RetargetPlan {
+  int source_joints = 0, target_joints = 0;
+  std::vector<int> source_parents, target_parents;
+  std::vector<Transform> target_rest_local;  // undriven joints keep this
+  std::vector<glm::mat4> target_ancestor;    // W_anc of the target (one entry; the target's ancestors never move)
+
+  // Per target joint.
+  std::vector<int> driver;        // source joint whose rest-relative rotation drives it, or -1
+  std::vector<int> chord_to;      // source joint the chord from the driver goes to, or -1
+  std::vector<glm::vec3> chord_rest;        // source rest chord (world), when chord_to >= 0
+  std::vector<glm::quat> post;    // M^-1 * A_j * Rot(B_j): Rot(G_j) = M * Delta' * post[j]
+  std::vector<glm::quat> source_bind_inverse;  // per source joint: Rot(B_s)^-1
+  // Same rig in two files (same joint names and hierarchy, proportional rest poses): driven joints
+  // also take the source's local translation offsets from rest (CesiumMan's clip moves its limb
+  // roots by millimetres), mapped into the target's frames and scaled by height. Otherwise the
+  // target keeps its own translations.
+  bool same_rig = false;
+  std::vector<glm::vec3> source_rest_translation;  // per source joint
+  glm::quat source_to_target{1, 0, 0, 0};   // M: source world -> target world rotation (canonical frames)
+  float height_ratio = 1.0f;                // target height / source height
+  glm::vec3 source_origin{0.0f}, target_origin{0.0f};  // canonical-frame origins (world)
+
+  // Root motion.
+  int source_pelvis = 0, target_pelvis = 0;
+  glm::vec3 source_pelvis_rest{0.0f}, target_pelvis_rest{0.0f};
+  glm::vec3 source_up{0, 1, 0}, target_up{0, 1, 0};
+  float pelvis_ratio = 1.0f;
+  float source_floor = 0.0f, target_floor = 0.0f;  // heights along up, world units
+  glm::mat4 target_pelvis_parent_rest{1.0f};       // world transform of the pelvis's parent at rest
+
+  // IK chains, hierarchy order.
+  struct IkChain {
+    std::string name;
+    int first = 0, count = 0;  // into ik_joints: the target chain's nodes (virtual end last)
+    int source_root = 0, source_end = 0;
+    float length_ratio = 1.0f;  // (|C_t| / h_t) / (|C_s| / h_s)
+    bool one_joint = false;
+    bool virtual_end = false;
+  };
+  std::vector<IkChain> ik_chains;
+  std::vector<int> ik_joints;
+
+  // IK-style control joints: joint follows limb with the rest relative transform.
+  struct Control {
+    int joint = 0, limb = 0;
+    glm::mat4 rest_relative{1.0f};  // B_limb^-1 * B_joint
+  };
+  std::vector<Control> controls;
+
+  std::vector<std::string> notes;
+};
+
+// Compiles the plan. Throws Error when the mapping does not fit the rigs.
+RetargetPlan compile_plan(const Rig& source, const Rig& target, const ChainMapping& mapping,
+                          const RetargetSettings& settings, const Clip* source_clip = nullptr);
+
+// Scratch memory for one thread: allocate once, reuse for every frame.
+struct FrameScratch {
+  std::vector<glm::mat4> source_world, target_world;
+  std::vector<glm::vec3> points;
+  std::vector<float> lengths;
+  std::vector<glm::quat> world_rotation;
+  void reserve(const RetargetPlan& plan);
+};
+
+// One frame: source local pose (+ its ancestor world) -> target local pose. No allocation once
+// `scratch` is reserved. `settings` may change between calls (d, IK on/off, solver, iterations,
+// root motion) without recompiling the plan.
+void retarget_frame(const RetargetPlan& plan, const RetargetSettings& settings, std::span<const Transform> source_local,
+                    const glm::mat4& source_ancestor, std::span<Transform> target_local, FrameScratch& scratch);
+
+// Every frame of a dense source clip, on `threads` threads (0 = all cores). Returns the target's
+// dense clip at the same times.
+DenseClip retarget_clip(const RetargetPlan& plan, const RetargetSettings& settings, const DenseClip& source, int threads = 0);
+
+// The source floor for a clip under FloorMode::kClip: the 5th percentile of its lowest joint.
+float clip_floor(const Skeleton& source, const Clip& clip, const glm::vec3& up);
+
+}  // namespace chainshift

@@ -1,0 +1,379 @@
+// Compiling a RetargetPlan: joint indexing, drivers, chords, rest alignment, root motion and IK
+// tables (METHOD §4-§5).
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include <glm/gtc/quaternion.hpp>
+
+#include "chainshift/error.h"
+#include "chainshift/retarget.h"
+
+namespace chainshift {
+
+namespace {
+
+glm::vec3 world_pos(const Skeleton& s, int j) { return glm::vec3(s.bind_world[j][3]); }
+glm::vec3 canon(const Rig& r, int j) { return r.frame.point(world_pos(*r.skeleton, j)); }
+
+glm::quat rotation_of(const glm::mat4& m) {
+  glm::mat3 r(m);
+  for (int c = 0; c < 3; ++c) {
+    const float l = glm::length(r[c]);
+    if (l > 0.0f) r[c] /= l;
+  }
+  return glm::normalize(glm::quat_cast(r));
+}
+
+bool skipped(const Rig& r, int j) {
+  return r.skeleton->end_site[j] || r.armature.control_bone[j] || r.armature.control_attach[j] >= 0;
+}
+
+std::vector<int> effective_children(const Rig& r, int j) {
+  std::vector<int> out;
+  for (int c : r.skeleton->children(j))
+    if (!skipped(r, c)) out.push_back(c);
+  return out;
+}
+
+// Runs of consecutive chain nodes within 1 % of height of each other.
+std::vector<std::vector<int>> collapse(const Rig& r, const Chain& c) {
+  std::vector<std::vector<int>> groups;
+  glm::vec3 last(0.0f);
+  for (int j : c.nodes()) {
+    const glm::vec3 p = canon(r, j);
+    if (!groups.empty() && glm::length(p - last) < 0.01f && j != c.virtual_end) groups.back().push_back(j);
+    else groups.push_back({j});
+    last = p;
+  }
+  return groups;
+}
+
+struct ChainGeometry {
+  std::vector<std::vector<int>> nodes;
+  std::vector<float> x;  // arc length of each node's outgoing-bone midpoint, canonical units
+  float total = 0.0f;    // polyline length
+  int ankle = -1;        // leg: the ankle node
+  float ankle_arc = 0.0f;
+};
+
+// METHOD §4 item 3: the polyline (branch point, chain joints, tip), bone midpoints, and the ankle.
+ChainGeometry chain_geometry(const Rig& r, const Chain& c) {
+  ChainGeometry g;
+  g.nodes = collapse(r, c);
+  std::vector<glm::vec3> poly;
+  std::vector<int> joint_at;  // polyline point -> joint (-1 for branch point / tip)
+  const int parent = r.skeleton->parents[c.joints[0]];
+  if (parent >= 0) poly.push_back(canon(r, parent)), joint_at.push_back(-1);
+  for (int j : c.nodes()) poly.push_back(canon(r, j)), joint_at.push_back(j);
+  if (c.virtual_end < 0) {
+    const auto kids = effective_children(r, c.joints.back());
+    if (!kids.empty()) {
+      glm::vec3 tip(0.0f);
+      for (int k : kids) tip += canon(r, k);
+      poly.push_back(tip / static_cast<float>(kids.size()));
+      joint_at.push_back(-1);
+    }
+  }
+  std::vector<float> a(poly.size(), 0.0f);
+  for (size_t k = 1; k < poly.size(); ++k) a[k] = a[k - 1] + glm::length(poly[k] - poly[k - 1]);
+  g.total = a.back();
+  auto index_of = [&](int joint) {
+    return static_cast<size_t>(std::find(joint_at.begin(), joint_at.end(), joint) - joint_at.begin());
+  };
+  g.x.resize(g.nodes.size());
+  for (size_t i = 0; i < g.nodes.size(); ++i) {
+    const size_t ir = index_of(g.nodes[i].back());
+    g.x[i] = ir + 1 < poly.size() ? 0.5f * (a[ir] + a[ir + 1]) : a[ir];
+  }
+  // Leg: lowest point (from the first chain joint on) near the ground and well below that joint.
+  const size_t first = parent >= 0 ? 1 : 0;
+  float lowest = std::numeric_limits<float>::max();
+  for (size_t k = first; k < poly.size(); ++k) lowest = std::min(lowest, poly[k].y);
+  const float descent = poly[first].y - lowest;
+  if (lowest < 0.05f && descent >= 0.30f) {
+    for (size_t i = 0; i < g.nodes.size(); ++i)
+      if (canon(r, g.nodes[i].back()).y - lowest < descent / 3.0f) {
+        g.ankle = static_cast<int>(i);
+        g.ankle_arc = a[index_of(g.nodes[i].back())];
+        break;
+      }
+  }
+  return g;
+}
+
+// Node coordinates on [0, 2] (legs: branch point -> ankle on [0, 1], ankle -> end on [1, 2]) or [0, 1].
+std::vector<float> normalised(const ChainGeometry& g, bool anchored) {
+  std::vector<float> x(g.x.size());
+  for (size_t i = 0; i < x.size(); ++i) {
+    if (!anchored) {
+      x[i] = g.total > 1e-9f ? g.x[i] / g.total : 0.0f;
+    } else if (g.x[i] <= g.ankle_arc && g.ankle_arc > 1e-9f) {
+      x[i] = g.x[i] / g.ankle_arc;
+    } else {
+      x[i] = 1.0f + (g.total - g.ankle_arc > 1e-9f ? (g.x[i] - g.ankle_arc) / (g.total - g.ankle_arc) : 0.0f);
+    }
+  }
+  return x;
+}
+
+}  // namespace
+
+JointPairing pair_joints(const Rig& source, int source_chain, const Rig& target, int target_chain) {
+  const ChainGeometry gs = chain_geometry(source, source.armature.chains[source_chain]);
+  const ChainGeometry gt = chain_geometry(target, target.armature.chains[target_chain]);
+  const bool legs = gs.ankle >= 0 && gt.ankle >= 0;
+  const std::vector<float> xs = normalised(gs, legs), xt = normalised(gt, legs);
+  JointPairing p;
+  p.target_nodes = gt.nodes;
+  p.source_nodes = gs.nodes;
+  if (legs) p.target_ankle = gt.ankle, p.source_ankle = gs.ankle;
+  const size_t T = gt.nodes.size(), S = gs.nodes.size();
+  const double kInf = std::numeric_limits<double>::infinity();
+  auto cost = [&](size_t i, size_t k) -> double {
+    if (legs && static_cast<int>(i) == gt.ankle && static_cast<int>(k) != gs.ankle) return kInf;
+    return std::abs(xt[i] - xs[k]);
+  };
+  // Order-preserving DP: D[i][k] = cost(i,k) + min_{k' <= k} D[i-1][k'].
+  std::vector<double> D(T * S, kInf);
+  for (size_t k = 0; k < S; ++k) D[k] = cost(0, k);
+  for (size_t i = 1; i < T; ++i) {
+    double best = kInf;
+    for (size_t k = 0; k < S; ++k) {
+      best = std::min(best, D[(i - 1) * S + k]);
+      D[i * S + k] = cost(i, k) + best;
+    }
+  }
+  p.source_node.assign(T, 0);
+  size_t limit = S;
+  for (size_t i = T; i-- > 0;) {
+    size_t pick = 0;
+    double best = kInf;
+    for (size_t k = 0; k < limit; ++k)
+      if (D[i * S + k] < best) best = D[i * S + k], pick = k;  // strict: ties keep the lowest index
+    p.source_node[i] = static_cast<int>(pick);
+    limit = pick + 1;
+  }
+  return p;
+}
+
+namespace {
+
+// Rest bone direction of a joint (world): to the next node of its chain; at the chain's end, to
+// whichever of the mean of its children or one child bone is closest to `prefer`; for a leaf or a
+// zero-length bone, along the incoming bone.
+glm::vec3 rest_direction(const Rig& r, const std::vector<std::vector<int>>& nodes, size_t node, int joint,
+                         const glm::vec3* prefer_world) {
+  const Skeleton& s = *r.skeleton;
+  const glm::vec3 pj = world_pos(s, joint);
+  const float eps = 1e-6f * r.frame.height;
+  if (node + 1 < nodes.size()) {
+    const glm::vec3 d = world_pos(s, nodes[node + 1].back()) - pj;
+    if (glm::length(d) > eps) return d;
+  } else {
+    std::vector<glm::vec3> options;
+    const auto kids = effective_children(r, joint);
+    if (!kids.empty()) {
+      glm::vec3 mean(0.0f);
+      for (int k : kids) mean += world_pos(s, k);
+      options.push_back(mean / static_cast<float>(kids.size()) - pj);
+      if (kids.size() > 1)
+        for (int k : kids) options.push_back(world_pos(s, k) - pj);
+    }
+    glm::vec3 best(0.0f);
+    float best_cos = -2.0f;
+    for (const glm::vec3& o : options) {
+      if (glm::length(o) <= eps) continue;
+      const float c = prefer_world && glm::length(*prefer_world) > 0.0f
+                          ? glm::dot(glm::normalize(o), glm::normalize(*prefer_world))
+                          : 0.0f;
+      if (c > best_cos) best_cos = c, best = o;
+    }
+    if (best_cos > -2.0f) return best;
+  }
+  for (int p = s.parents[joint]; p >= 0; p = s.parents[p]) {
+    const glm::vec3 d = pj - world_pos(s, p);
+    if (glm::length(d) > eps) return d;
+  }
+  return glm::vec3(0.0f);
+}
+
+float lowest_rest(const Skeleton& s, const glm::vec3& up) {
+  float lo = std::numeric_limits<float>::max();
+  for (int j = 0; j < s.joint_count(); ++j)
+    if (!s.end_site[j]) lo = std::min(lo, glm::dot(world_pos(s, j), up));
+  return lo;
+}
+
+}  // namespace
+
+float clip_floor(const Skeleton& s, const Clip& clip, const glm::vec3& up) {
+  const DenseClip d = sample_dense(s, clip);
+  const std::vector<glm::mat4> w = world_transforms(s, d);
+  std::vector<float> lows(d.frames, std::numeric_limits<float>::max());
+  for (int f = 0; f < d.frames; ++f)
+    for (int j = 0; j < d.joints; ++j)
+      if (!s.end_site[j]) lows[f] = std::min(lows[f], glm::dot(glm::vec3(w[static_cast<size_t>(f) * d.joints + j][3]), up));
+  if (lows.empty()) return 0.0f;
+  const size_t k = static_cast<size_t>(0.05 * static_cast<double>(lows.size() - 1));
+  std::nth_element(lows.begin(), lows.begin() + k, lows.end());
+  return lows[k];
+}
+
+RetargetPlan compile_plan(const Rig& source, const Rig& target, const ChainMapping& mapping,
+                          const RetargetSettings& settings, const Clip* source_clip) {
+  const Skeleton& ss = *source.skeleton;
+  const Skeleton& ts = *target.skeleton;
+  RetargetPlan plan;
+  plan.source_joints = ss.joint_count();
+  plan.target_joints = ts.joint_count();
+  plan.source_parents = ss.parents;
+  plan.target_parents = ts.parents;
+  plan.target_rest_local = ts.rest_local;
+  plan.target_ancestor = {ts.ancestor_world};
+  const int nt = ts.joint_count();
+  plan.driver.assign(nt, -1);
+  plan.chord_to.assign(nt, -1);
+  plan.chord_rest.assign(nt, glm::vec3(0.0f));
+  plan.post.assign(nt, glm::quat(1, 0, 0, 0));
+  plan.source_bind_inverse.resize(ss.joint_count());
+  for (int j = 0; j < ss.joint_count(); ++j) plan.source_bind_inverse[j] = glm::inverse(rotation_of(ss.bind_world[j]));
+  const glm::mat3 rs = source.frame.rotation, rt = target.frame.rotation;
+  const glm::quat Rs = glm::quat_cast(rs), Rt = glm::quat_cast(rt);
+  plan.source_to_target = glm::normalize(glm::inverse(Rt) * Rs);
+  const glm::quat M = plan.source_to_target, Minv = glm::inverse(M);
+  plan.height_ratio = target.frame.height / source.frame.height;
+  plan.source_origin = source.frame.origin;
+  plan.target_origin = target.frame.origin;
+  if (mapping.pairs.size() != target.armature.chains.size())
+    throw Error("mapping has " + std::to_string(mapping.pairs.size()) + " pairs for " +
+                std::to_string(target.armature.chains.size()) + " target chains");
+
+  auto align = [&](const glm::vec3& target_dir_world, const glm::vec3& source_dir_world) {
+    if (settings.alignment == RestAlignment::kNone) return glm::quat(1, 0, 0, 0);
+    const glm::quat a = shortest_arc(target.frame.direction(target_dir_world), source.frame.direction(source_dir_world));
+    return glm::normalize(glm::inverse(Rt) * a * Rt);  // canonical -> target world
+  };
+
+  // The pelvis: driven by the source pelvis, A = I.
+  plan.source_pelvis = source.armature.pelvis;
+  plan.target_pelvis = target.armature.pelvis;
+  plan.driver[plan.target_pelvis] = plan.source_pelvis;
+  plan.post[plan.target_pelvis] = glm::normalize(Minv * rotation_of(ts.bind_world[plan.target_pelvis]));
+
+  for (const ChainPair& pair : mapping.pairs) {
+    if (pair.source_chain < 0 || pair.target_chain == 0) continue;
+    const Chain& tc = target.armature.chains[pair.target_chain];
+    const Chain& sc = source.armature.chains[pair.source_chain];
+    const JointPairing jp = pair_joints(source, pair.source_chain, target, pair.target_chain);
+    const size_t T = jp.target_nodes.size();
+    for (size_t i = 0; i < T; ++i) {
+      const auto& src_node = jp.source_nodes[jp.source_node[i]];
+      const int d = src_node.back();
+      int chord = -1;
+      if (i + 1 < T && jp.source_node[i + 1] != jp.source_node[i]) chord = jp.source_nodes[jp.source_node[i + 1]].back();
+      glm::vec3 source_dir;
+      if (chord >= 0) {
+        source_dir = world_pos(ss, chord) - world_pos(ss, d);
+      } else {
+        const size_t sn = static_cast<size_t>(jp.source_node[i]);
+        source_dir = rest_direction(source, jp.source_nodes, sn, d, nullptr);
+      }
+      for (int j : jp.target_nodes[i]) {
+        if (j == tc.virtual_end) continue;  // follows its limb, never driven on its own
+        plan.driver[j] = d;
+        if (chord >= 0 && glm::length(world_pos(ss, chord) - world_pos(ss, d)) > 1e-6f * source.frame.height) {
+          plan.chord_to[j] = chord;
+          plan.chord_rest[j] = world_pos(ss, chord) - world_pos(ss, d);
+        }
+        const glm::vec3 target_dir = rest_direction(target, jp.target_nodes, i, j, &source_dir);
+        const glm::quat A = glm::length(target_dir) > 0.0f && glm::length(source_dir) > 0.0f ? align(target_dir, source_dir)
+                                                                                              : glm::quat(1, 0, 0, 0);
+        plan.post[j] = glm::normalize(Minv * A * rotation_of(ts.bind_world[j]));
+      }
+    }
+    // IK chain.
+    const std::vector<int> nodes = tc.nodes();
+    if (nodes.size() >= 2 && tc.length > 0.0f) {
+      RetargetPlan::IkChain ik;
+      ik.name = tc.name;
+      ik.first = static_cast<int>(plan.ik_joints.size());
+      ik.count = static_cast<int>(nodes.size());
+      ik.source_root = sc.joints[0];
+      ik.source_end = sc.end();
+      const float rel_s = sc.length / source.frame.height, rel_t = tc.length / target.frame.height;
+      ik.length_ratio = rel_s > 0.0f ? rel_t / rel_s : 1.0f;
+      ik.virtual_end = tc.virtual_end >= 0;
+      plan.ik_joints.insert(plan.ik_joints.end(), nodes.begin(), nodes.end());
+      plan.ik_chains.push_back(ik);
+    }
+  }
+  for (int j = 0; j < nt; ++j)
+    if (target.armature.control_attach[j] >= 0) {
+      const int limb = target.armature.control_attach[j];
+      plan.controls.push_back({j, limb, glm::inverse(ts.bind_world[limb]) * ts.bind_world[j]});
+    }
+
+  // Same rig in two files: every non-End-Site joint has a namesake with the same parent and the
+  // same canonical rest position (1e-3 of height).
+  plan.same_rig = true;
+  int real_source = 0, real_target = 0;
+  for (int j = 0; j < ss.joint_count(); ++j) real_source += !ss.end_site[j];
+  for (int j = 0; j < nt; ++j) {
+    if (ts.end_site[j]) continue;
+    ++real_target;
+    const int k = ss.find(ts.names[j]);
+    const int tp = ts.parents[j];
+    if (k < 0 || ss.end_site[k] || (tp < 0) != (ss.parents[k] < 0) ||
+        (tp >= 0 && ss.names[ss.parents[k]] != ts.names[tp]) ||
+        glm::length(source.frame.point(world_pos(ss, k)) - target.frame.point(world_pos(ts, j))) > 1e-3f) {
+      plan.same_rig = false;
+      break;
+    }
+  }
+  if (real_source != real_target) plan.same_rig = false;
+  plan.source_rest_translation.resize(ss.joint_count());
+  for (int j = 0; j < ss.joint_count(); ++j) plan.source_rest_translation[j] = ss.rest_local[j].translation;
+  if (plan.same_rig) plan.notes.push_back("source and target are the same rig: joint translations are transferred too");
+
+  // Root motion.
+  plan.source_up = glm::normalize(source.frame.up);
+  plan.target_up = glm::normalize(target.frame.up);
+  plan.source_pelvis_rest = world_pos(ss, plan.source_pelvis);
+  plan.target_pelvis_rest = world_pos(ts, plan.target_pelvis);
+  const float s_low = lowest_rest(ss, plan.source_up), t_low = lowest_rest(ts, plan.target_up);
+  const float hs = glm::dot(plan.source_pelvis_rest, plan.source_up) - s_low;
+  const float ht = glm::dot(plan.target_pelvis_rest, plan.target_up) - t_low;
+  plan.pelvis_ratio = (hs < 0.1f * source.frame.height || ht < 0.1f * target.frame.height || hs <= 0.0f)
+                          ? target.frame.height / source.frame.height
+                          : ht / hs;
+  const bool source_grounded = std::abs(s_low) <= 0.05f * source.frame.height;
+  const bool target_grounded = std::abs(t_low) <= 0.05f * target.frame.height;
+  switch (settings.root.floor) {
+    case FloorMode::kWorld: plan.source_floor = 0.0f, plan.target_floor = 0.0f; break;
+    case FloorMode::kClip:
+      plan.source_floor = source_clip ? clip_floor(ss, *source_clip, plan.source_up) : s_low;
+      plan.target_floor = t_low;
+      break;
+    case FloorMode::kAuto:
+      plan.source_floor = source_grounded ? 0.0f : (source_clip ? clip_floor(ss, *source_clip, plan.source_up) : s_low);
+      plan.target_floor = target_grounded ? 0.0f : t_low;
+      break;
+  }
+  if (!source_grounded && settings.root.floor == FloorMode::kAuto)
+    plan.notes.push_back("source rest pose is not grounded: its floor is taken from the clip");
+  const int pp = ts.parents[plan.target_pelvis];
+  plan.target_pelvis_parent_rest = pp >= 0 ? ts.bind_world[pp] : ts.ancestor_world;
+  // The pelvis's parent chain is at rest in every frame (only the pelvis of the root chain is
+  // driven), but its rest is the node pose composed with the bind: use FK of rest locals.
+  if (pp >= 0) {
+    glm::mat4 w = ts.ancestor_world;
+    std::vector<int> path;
+    for (int p = pp; p >= 0; p = ts.parents[p]) path.push_back(p);
+    for (auto it = path.rbegin(); it != path.rend(); ++it) w = w * ts.rest_local[*it].matrix();
+    plan.target_pelvis_parent_rest = w;
+  }
+  return plan;
+}
+
+}  // namespace chainshift
