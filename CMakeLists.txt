@@ -75,3 +75,7 @@ if(CHAINSHIFT_BUILD_TESTS)
   add_dependencies(cli_tests chainshift)
   gtest_discover_tests(cli_tests DISCOVERY_TIMEOUT 60)
 endif()
+
+# Studies and benchmarks: small programs that print their figures.
+add_executable(pairing_study bench/pairing_study.cpp)
+target_link_libraries(pairing_study PRIVATE chainshift_io nlohmann_json::nlohmann_json chainshift_warnings)

@@ -18,12 +18,15 @@
 namespace chainshift {
 
 enum class Anchor { kRelative, kWorld };
+// kAuto: IK on the legs (chains that reach the ground, METHOD §4's leg rule), where foot contacts
+// matter and proportions allow it; off elsewhere, where imitation keeps the source's limb directions.
+enum class IkMode { kAuto, kOn, kOff };
 enum class FloorMode { kAuto, kWorld, kClip };
 enum class RestAlignment { kAlign, kNone };
 
 // Per-chain IK and scaling settings (METHOD §5).
 struct ChainSettings {
-  bool ik = true;
+  IkMode ik = IkMode::kAuto;
   Solver solver = Solver::kFabrik;
   int iterations = 16;
   float tolerance = 1e-4f;  // fraction of the chain length
@@ -99,7 +102,7 @@ struct RetargetPlan {
     int first = 0, count = 0;  // into ik_joints: the target chain's nodes (virtual end last)
     int source_root = 0, source_end = 0;
     float length_ratio = 1.0f;  // (|C_t| / h_t) / (|C_s| / h_s)
-    bool one_joint = false;
+    bool leg = false;  // the target chain is a leg (IkMode::kAuto solves it)
     bool virtual_end = false;
   };
   std::vector<IkChain> ik_chains;

@@ -292,18 +292,38 @@ RetargetPlan compile_plan(const Rig& source, const Rig& target, const ChainMappi
         plan.post[j] = glm::normalize(Minv * A * rotation_of(ts.bind_world[j]));
       }
     }
-    // IK chain.
-    const std::vector<int> nodes = tc.nodes();
-    if (nodes.size() >= 2 && tc.length > 0.0f) {
+    // IK chain. A leg paired by its ankle solves for the ankle (the feet and toes below it keep their
+    // imitated rotations): a chibi's large foot must not bend a human's knee to reach its toe.
+    std::vector<int> nodes = tc.nodes();
+    size_t last_target_node = jp.target_nodes.size() - 1;
+    if (jp.target_ankle >= 0) {
+      last_target_node = static_cast<size_t>(jp.target_ankle);
+      const int ankle_joint = jp.target_nodes[last_target_node].back();
+      nodes.erase(std::find(nodes.begin(), nodes.end(), ankle_joint) + 1, nodes.end());
+    }
+    float target_length = 0.0f;
+    for (size_t q = 0; q + 1 < nodes.size(); ++q) target_length += glm::length(world_pos(ts, nodes[q + 1]) - world_pos(ts, nodes[q]));
+    if (nodes.size() >= 2 && target_length > 0.0f) {
       RetargetPlan::IkChain ik;
       ik.name = tc.name;
       ik.first = static_cast<int>(plan.ik_joints.size());
       ik.count = static_cast<int>(nodes.size());
-      ik.source_root = sc.joints[0];
-      ik.source_end = sc.end();
-      const float rel_s = sc.length / source.frame.height, rel_t = tc.length / target.frame.height;
+      // The goal comes from the source joints paired with the target chain's first and last nodes, so
+      // a leg that ends at the ankle takes the source's ankle, not its toe.
+      const std::vector<int> snodes = sc.nodes();
+      ik.source_root = jp.source_nodes[jp.source_node.front()].back();
+      ik.source_end = jp.source_nodes[jp.source_node[last_target_node]].back();
+      float sub_length = 0.0f;
+      bool inside = false;
+      for (size_t q = 0; q + 1 < snodes.size(); ++q) {
+        if (snodes[q] == ik.source_root) inside = true;
+        if (snodes[q] == ik.source_end) break;
+        if (inside) sub_length += glm::length(world_pos(ss, snodes[q + 1]) - world_pos(ss, snodes[q]));
+      }
+      const float rel_s = sub_length / source.frame.height, rel_t = target_length / target.frame.height;
       ik.length_ratio = rel_s > 0.0f ? rel_t / rel_s : 1.0f;
-      ik.virtual_end = tc.virtual_end >= 0;
+      ik.virtual_end = nodes.back() == tc.virtual_end;
+      ik.leg = chain_geometry(target, tc).ankle >= 0;
       plan.ik_joints.insert(plan.ik_joints.end(), nodes.begin(), nodes.end());
       plan.ik_chains.push_back(ik);
     }

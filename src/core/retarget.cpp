@@ -103,7 +103,7 @@ void retarget_frame(const RetargetPlan& plan, const RetargetSettings& settings, 
   // Chain-goal scaling and IK, chains in hierarchy order.
   for (const RetargetPlan::IkChain& chain : plan.ik_chains) {
     const ChainSettings& cs = settings.for_chain(chain.name);
-    if (!cs.ik) continue;
+    if (cs.ik == IkMode::kOff || (cs.ik == IkMode::kAuto && !chain.leg)) continue;
     const int* nodes = plan.ik_joints.data() + chain.first;
     const int n = chain.count;
     auto node_world = [&](int k) -> glm::mat4 {
