@@ -11,6 +11,7 @@
 #include <span>
 
 #include <glm/glm.hpp>
+#include <glm/gtc/quaternion.hpp>
 
 namespace chainshift {
 

@@ -13,6 +13,7 @@
 #include "chainshift/character.h"
 #include "chainshift/error.h"
 #include "chainshift/matching.h"
+#include "chainshift/retarget.h"
 
 namespace chainshift::io {
 
@@ -72,5 +73,25 @@ Status write_mapping(const std::string& path, const std::string& source_file, co
 // Reads a (possibly hand-edited) mapping and uses it as is: the rigs' chains are replaced by the
 // file's chain lists and the pairs by the file's pairs. Unknown chain or joint names are an Error.
 Result<ChainMapping> read_mapping(const std::string& path, Rig& source, Rig& target);
+
+// ---- Retarget settings file (JSON) ----
+
+// {"defaults": {"ik": "auto"|"on"|"off", "solver": "fabrik"|"ccd"|"jacobian", "iterations": int > 0,
+//               "tolerance": number > 0, "d": number, "anchor": "auto"|"relative"|"world"|"floor"},
+//  "chains": {"<target chain>": {the same keys, any subset}},
+//  "root_motion": {"floor": "auto"|"world"|"clip", "horizontal_scale": number >= 0,
+//                  "vertical_scale": number >= 0, "in_place": bool},
+//  "rest_alignment": "align"|"none", "fps": number >= 0}
+// Every key is optional; what is missing keeps RetargetSettings' defaults. A chain's keys override
+// "defaults", and its other keys take "defaults" (wherever "defaults" stands in the file), so
+// RetargetSettings::chains holds fully resolved entries. Unknown keys, wrong types and values out of
+// range are an Error naming the file and the key path ("s.json: chains.upperarm.l.solver: unknown
+// solver 'foo'"). Chain names are not checked against any rig here: the caller does that once it
+// has the target's chains (settings_chains_unknown_to).
+Result<RetargetSettings> read_settings(const std::string& path);
+// Parses a settings document given as text; `path` only names it in error messages.
+Result<RetargetSettings> parse_settings(const std::string& path, const std::string& text);
+// The chain names of `settings.chains` that `target` has no chain of, in name order.
+std::vector<std::string> settings_chains_unknown_to(const RetargetSettings& settings, const Rig& target);
 
 }  // namespace chainshift::io

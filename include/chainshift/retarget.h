@@ -17,7 +17,13 @@
 
 namespace chainshift {
 
-enum class Anchor { kRelative, kWorld };
+// Where an IK goal is anchored (METHOD §5). kRelative: this frame's target chain root plus the
+// source's root-to-end offset, scaled; kWorld: the source end's world point carried over by the
+// canonical frames, scaled about the chain root; kFloor: as kRelative horizontally, but the height
+// above the target's floor is the source end's height above the source's floor, scaled like the
+// pelvis, so feet that touch the source's floor touch the target's. kAuto: kRelative (foot contact
+// already grounds the legs; see RootMotionSettings).
+enum class Anchor { kAuto, kRelative, kWorld, kFloor };
 // kAuto: IK on the legs (chains that reach the ground, METHOD §4's leg rule), where foot contacts
 // matter and proportions allow it; off elsewhere, where imitation keeps the source's limb directions.
 enum class IkMode { kAuto, kOn, kOff };
@@ -31,7 +37,7 @@ struct ChainSettings {
   int iterations = 16;
   float tolerance = 1e-4f;  // fraction of the chain length
   float d = 1.0f;           // 0: keep the source's offset (relative to height); 1: scale it to the target's proportions
-  Anchor anchor = Anchor::kRelative;
+  Anchor anchor = Anchor::kAuto;
 };
 
 struct RootMotionSettings {
@@ -39,6 +45,12 @@ struct RootMotionSettings {
   float horizontal_scale = 1.0f;
   float vertical_scale = 1.0f;
   bool in_place = false;  // drop the horizontal displacement
+  // Foot contact (beyond METHOD §4's pelvis rule): after imitation, move the pelvis vertically so the
+  // target's lowest foot joint is as high above its floor as the source's lowest foot joint is above
+  // the source's floor (scaled like the pelvis). Different foot anatomy (CMU's toe joint is the ball
+  // of the foot, CesiumMan's sits under the ankle) otherwise leaves a target floating or sinking by
+  // 5-10 % of its height. Not applied between two files of the same rig, where the pelvis rule is exact.
+  bool foot_contact = true;
 };
 
 struct RetargetSettings {
@@ -95,6 +107,7 @@ struct RetargetPlan {
   float pelvis_ratio = 1.0f;
   float source_floor = 0.0f, target_floor = 0.0f;  // heights along up, world units
   glm::mat4 target_pelvis_parent_rest{1.0f};       // world transform of the pelvis's parent at rest
+  std::vector<int> source_feet, target_feet;       // joints of matched leg chains and below them
 
   // IK chains, hierarchy order.
   struct IkChain {
@@ -103,6 +116,9 @@ struct RetargetPlan {
     int source_root = 0, source_end = 0;
     float length_ratio = 1.0f;  // (|C_t| / h_t) / (|C_s| / h_s)
     bool leg = false;  // the target chain is a leg (IkMode::kAuto solves it)
+    // Rest heights of the goal joints above each character's lowest rest joint (the floor anchor
+    // moves the target's by the source's change from rest, scaled like the pelvis).
+    float source_end_rest_height = 0.0f, target_end_rest_height = 0.0f;
     bool virtual_end = false;
   };
   std::vector<IkChain> ik_chains;

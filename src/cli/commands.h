@@ -7,5 +7,7 @@ namespace chainshift::cli {
 
 void register_inspect(CLI::App& app);
 void register_match(CLI::App& app);
+void register_retarget(CLI::App& app);
+void register_bake(CLI::App& app);
 
 }  // namespace chainshift::cli

@@ -9,6 +9,8 @@ int main(int argc, char** argv) {
   app.require_subcommand(1);
   chainshift::cli::register_inspect(app);
   chainshift::cli::register_match(app);
+  chainshift::cli::register_retarget(app);
+  chainshift::cli::register_bake(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

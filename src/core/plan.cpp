@@ -292,6 +292,19 @@ RetargetPlan compile_plan(const Rig& source, const Rig& target, const ChainMappi
         plan.post[j] = glm::normalize(Minv * A * rotation_of(ts.bind_world[j]));
       }
     }
+    if (jp.target_ankle >= 0) {
+      auto below = [](const Skeleton& s, int first, std::vector<int>& out) {
+        for (int j = first; j < s.joint_count(); ++j) {
+          bool inside = j == first;
+          for (int p = s.parents[j]; p >= 0 && !inside; p = s.parents[p]) inside = p == first;
+          if (inside && !s.end_site[j]) out.push_back(j);
+        }
+      };
+      below(ts, tc.joints.front(), plan.target_feet);
+      if (tc.virtual_end >= 0) plan.target_feet.push_back(tc.virtual_end);
+      below(ss, sc.joints.front(), plan.source_feet);
+      if (sc.virtual_end >= 0) plan.source_feet.push_back(sc.virtual_end);
+    }
     // IK chain. A leg paired by its ankle solves for the ankle (the feet and toes below it keep their
     // imitated rotations): a chibi's large foot must not bend a human's knee to reach its toe.
     std::vector<int> nodes = tc.nodes();
@@ -324,6 +337,8 @@ RetargetPlan compile_plan(const Rig& source, const Rig& target, const ChainMappi
       ik.length_ratio = rel_s > 0.0f ? rel_t / rel_s : 1.0f;
       ik.virtual_end = nodes.back() == tc.virtual_end;
       ik.leg = chain_geometry(target, tc).ankle >= 0;
+      ik.source_end_rest_height = glm::dot(world_pos(ss, ik.source_end), source.frame.up) - lowest_rest(ss, source.frame.up);
+      ik.target_end_rest_height = glm::dot(world_pos(ts, nodes.back()), target.frame.up) - lowest_rest(ts, target.frame.up);
       plan.ik_joints.insert(plan.ik_joints.end(), nodes.begin(), nodes.end());
       plan.ik_chains.push_back(ik);
     }
@@ -354,7 +369,12 @@ RetargetPlan compile_plan(const Rig& source, const Rig& target, const ChainMappi
   if (real_source != real_target) plan.same_rig = false;
   plan.source_rest_translation.resize(ss.joint_count());
   for (int j = 0; j < ss.joint_count(); ++j) plan.source_rest_translation[j] = ss.rest_local[j].translation;
-  if (plan.same_rig) plan.notes.push_back("source and target are the same rig: joint translations are transferred too");
+  if (plan.same_rig) {
+    // Translations travel with the rotations, so the chord swing (which stands in for them) would
+    // count the same stretch twice.
+    std::fill(plan.chord_to.begin(), plan.chord_to.end(), -1);
+    plan.notes.push_back("source and target are the same rig: joint translations are transferred too");
+  }
 
   // Root motion.
   plan.source_up = glm::normalize(source.frame.up);
@@ -367,19 +387,15 @@ RetargetPlan compile_plan(const Rig& source, const Rig& target, const ChainMappi
   plan.pelvis_ratio = (hs < 0.1f * source.frame.height || ht < 0.1f * target.frame.height || hs <= 0.0f)
                           ? target.frame.height / source.frame.height
                           : ht / hs;
+  // The target stands on its world floor (up = 0, where glTF and BVH put the ground). The source's
+  // floor is up = 0 too, unless its rest pose is not grounded (auto) or clip mode says so: then the
+  // 5th percentile of its lowest joint over the clip. The same rig in two files shares its ground.
   const bool source_grounded = std::abs(s_low) <= 0.05f * source.frame.height;
-  const bool target_grounded = std::abs(t_low) <= 0.05f * target.frame.height;
-  switch (settings.root.floor) {
-    case FloorMode::kWorld: plan.source_floor = 0.0f, plan.target_floor = 0.0f; break;
-    case FloorMode::kClip:
-      plan.source_floor = source_clip ? clip_floor(ss, *source_clip, plan.source_up) : s_low;
-      plan.target_floor = t_low;
-      break;
-    case FloorMode::kAuto:
-      plan.source_floor = source_grounded ? 0.0f : (source_clip ? clip_floor(ss, *source_clip, plan.source_up) : s_low);
-      plan.target_floor = target_grounded ? 0.0f : t_low;
-      break;
-  }
+  const bool from_clip = settings.root.floor == FloorMode::kClip || (settings.root.floor == FloorMode::kAuto && !source_grounded);
+  plan.source_floor = from_clip ? (source_clip ? clip_floor(ss, *source_clip, plan.source_up) : s_low) : 0.0f;
+  plan.target_floor = 0.0f;
+  if (plan.same_rig && settings.root.floor == FloorMode::kAuto && !source_grounded) plan.target_floor = plan.source_floor * plan.height_ratio;
+  (void)t_low;
   if (!source_grounded && settings.root.floor == FloorMode::kAuto)
     plan.notes.push_back("source rest pose is not grounded: its floor is taken from the clip");
   const int pp = ts.parents[plan.target_pelvis];

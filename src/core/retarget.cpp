@@ -100,10 +100,34 @@ void retarget_frame(const RetargetPlan& plan, const RetargetSettings& settings, 
     out[j] = L;
     tw[j] = pw * L.matrix();
   }
+  // Control joints follow their limbs (before the feet are measured: the robot's feet are controls).
+  auto follow_controls = [&] {
+    for (const auto& c : plan.controls) {
+      const glm::mat4 want = tw[c.limb] * c.rest_relative;
+      const glm::mat4& pw = parent_world(plan, tw, c.joint);
+      out[c.joint] = Transform::from_matrix(glm::inverse(pw) * want);
+      tw[c.joint] = pw * out[c.joint].matrix();
+      refresh_below(plan, out, tw, c.joint);
+    }
+  };
+  if (settings.root.foot_contact && !plan.same_rig && !plan.target_feet.empty() && !plan.source_feet.empty()) {
+    follow_controls();
+    float s_low = 3.4e38f, t_low = 3.4e38f;
+    for (int j : plan.source_feet) s_low = std::min(s_low, glm::dot(pos(sw[j]), plan.source_up));
+    for (int j : plan.target_feet) t_low = std::min(t_low, glm::dot(pos(tw[j]), plan.target_up));
+    const float want = plan.target_floor + (s_low - plan.source_floor) * plan.pelvis_ratio * settings.root.vertical_scale;
+    const int pj = plan.target_pelvis;
+    const glm::mat4& pw = parent_world(plan, tw, pj);
+    const glm::vec3 shift = plan.target_up * (want - t_low);
+    out[pj].translation += glm::vec3(glm::inverse(pw) * glm::vec4(shift, 0.0f));
+    tw[pj] = pw * out[pj].matrix();
+    refresh_below(plan, out, tw, pj);
+  }
   // Chain-goal scaling and IK, chains in hierarchy order.
   for (const RetargetPlan::IkChain& chain : plan.ik_chains) {
     const ChainSettings& cs = settings.for_chain(chain.name);
-    if (cs.ik == IkMode::kOff || (cs.ik == IkMode::kAuto && !chain.leg)) continue;
+    // Auto: the legs, except between two files of one rig, where imitation is already exact.
+    if (cs.ik == IkMode::kOff || (cs.ik == IkMode::kAuto && (!chain.leg || plan.same_rig))) continue;
     const int* nodes = plan.ik_joints.data() + chain.first;
     const int n = chain.count;
     auto node_world = [&](int k) -> glm::mat4 {
@@ -116,14 +140,20 @@ void retarget_frame(const RetargetPlan& plan, const RetargetSettings& settings, 
     const glm::vec3 rt = pos(tw[nodes[0]]);
     const glm::vec3 ts = pos(sw[chain.source_end]), rs = pos(sw[chain.source_root]);
     const float k = 1.0f + cs.d * (chain.length_ratio - 1.0f);
+    const Anchor anchor = cs.anchor == Anchor::kAuto ? Anchor::kRelative : cs.anchor;
     glm::vec3 goal;
-    if (cs.anchor == Anchor::kWorld) {
+    if (anchor == Anchor::kWorld) {
       // The source's end position carried into the target's world (same canonical point), then
       // scaled about this frame's chain root.
       const glm::vec3 world_goal = plan.target_origin + (M * (ts - plan.source_origin)) * plan.height_ratio;
       goal = rt + (world_goal - rt) * k;
     } else {
       goal = rt + (M * (ts - rs)) * (plan.height_ratio * k);
+      if (anchor == Anchor::kFloor) {
+        const float source_above = glm::dot(ts, plan.source_up) - plan.source_floor - chain.source_end_rest_height;
+        const float above = chain.target_end_rest_height + source_above * plan.pelvis_ratio * settings.root.vertical_scale;
+        goal += plan.target_up * (plan.target_floor + above - glm::dot(goal, plan.target_up));
+      }
     }
     for (int q = 0; q < n; ++q) sc.points[q] = pos(node_world(q));
     for (int q = 0; q + 1 < n; ++q) sc.lengths[q] = glm::length(sc.points[q + 1] - sc.points[q]);
@@ -146,13 +176,7 @@ void retarget_frame(const RetargetPlan& plan, const RetargetSettings& settings, 
     }
   }
   // Control joints follow their limbs rigidly.
-  for (const auto& c : plan.controls) {
-    const glm::mat4 want = tw[c.limb] * c.rest_relative;
-    const glm::mat4& pw = parent_world(plan, tw, c.joint);
-    out[c.joint] = Transform::from_matrix(glm::inverse(pw) * want);
-    tw[c.joint] = pw * out[c.joint].matrix();
-    refresh_below(plan, out, tw, c.joint);
-  }
+  follow_controls();
 }
 
 DenseClip retarget_clip(const RetargetPlan& plan, const RetargetSettings& settings, const DenseClip& source, int threads) {

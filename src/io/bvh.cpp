@@ -651,7 +651,7 @@ std::string write_bvh_text(const Skeleton& skeleton, const DenseClip& dense, con
       fail("joint '" + skeleton.names[j] + "': an End Site must be a leaf below the root");
   const std::vector<std::string> names = bvh_names(skeleton);
 
-  // Size for the "animated translation" test, in the skeleton's local units.
+  // Size for the "animated translation" test, in world units.
   double size = rest_height(skeleton);
   if (!(size > 0.0)) {
     glm::vec3 lo(std::numeric_limits<float>::max()), hi(std::numeric_limits<float>::lowest());
@@ -663,26 +663,37 @@ std::string write_bvh_text(const Skeleton& skeleton, const DenseClip& dense, con
     size = std::max({extent.x, extent.y, extent.z});
   }
   if (!(size > 0.0)) size = 1.0;
-  const float threshold = static_cast<float>(1e-6 * size / rest_ancestor->scale);
 
-  std::vector<std::uint8_t> positions(n, 0);
-  for (int j = 0; j < n; ++j) {
-    if (skeleton.end_site[j]) continue;
-    switch (options.positions) {
-      case BvhWriteOptions::Positions::kRoot: positions[j] = j == 0; break;
-      case BvhWriteOptions::Positions::kAll: positions[j] = 1; break;
-      case BvhWriteOptions::Positions::kAnimated: positions[j] = j == 0; break;
-    }
-  }
+  // How far each joint's translation strays from its rest value over the clip (local units).
+  std::vector<double> deviation(n, 0.0);
   for (int f = 0; f < frames; ++f) {
     const std::span<const Transform> local = dense.frame(f);
     for (int j = 0; j < n; ++j) {
       if (!finite(local[j].translation) || !finite(local[j].rotation))
         fail("frame " + std::to_string(f) + ", joint '" + skeleton.names[j] + "': non-finite transform");
-      if (options.positions == BvhWriteOptions::Positions::kAnimated && !skeleton.end_site[j] &&
-          glm::length(local[j].translation - skeleton.rest_local[j].translation) > threshold)
-        positions[j] = 1;
+      deviation[j] = std::max(deviation[j], static_cast<double>(glm::length(local[j].translation -
+                                                                             skeleton.rest_local[j].translation)));
     }
+  }
+  std::vector<std::uint8_t> positions(n, 0);
+  if (options.positions == BvhWriteOptions::Positions::kAnimated) {
+    // A dropped translation shifts every descendant too, so the drops are budgeted along each path
+    // from the root, not per joint: exporters (Blender) key every joint with ~3e-7-of-height noise,
+    // which summed over a six-joint chain would pass 1e-6. The budget bounds the drift of any joint.
+    const double budget = 0.5e-6 * size / rest_ancestor->scale;
+    std::vector<double> drift(n, 0.0);
+    for (int j = 0; j < n; ++j) {
+      const double above = j == 0 ? 0.0 : drift[skeleton.parents[j]];
+      if (j == 0 || (!skeleton.end_site[j] && above + deviation[j] > budget)) {
+        positions[j] = !skeleton.end_site[j];
+        drift[j] = above;
+      } else {
+        drift[j] = above + deviation[j];
+      }
+    }
+  } else {
+    for (int j = 0; j < n; ++j)
+      positions[j] = !skeleton.end_site[j] && (j == 0 || options.positions == BvhWriteOptions::Positions::kAll);
   }
 
   // Depth-first order, children in index order: the reader gives the joints back in this order.
@@ -710,8 +721,7 @@ std::string write_bvh_text(const Skeleton& skeleton, const DenseClip& dense, con
   const char axis_letter[3] = {'X', 'Y', 'Z'};
 
   // End Site for a leaf that is not one: continue its incoming bone (at bind pose, in its own frame)
-  // by a quarter of its length, so viewers draw the last bone.
-  // Computed in rest world units (the rest ancestor scale applied).
+  // by a quarter of its length, so viewers draw the last bone. In rest world units.
   const auto tip_offset = [&](int j) {
     glm::dvec3 dir(0.0);
     double length = 0.0;

@@ -1,14 +1,17 @@
-// glTF 2.0 reader: the document through tinygltf, the skeleton, bind pose and clips by hand, every
-// index and count checked before it is used.
+// glTF 2.0 reader: the container and the JSON checked by hand, the document through tinygltf, then
+// every index, count and byte range checked before the skeleton, bind pose and clips are built.
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <cstring>
 #include <filesystem>
-#include <functional>
+#include <fstream>
+#include <limits>
 #include <map>
 #include <set>
 
 #include <glm/gtc/type_ptr.hpp>
+#include <nlohmann/json.hpp>
 
 #include "chainshift/io.h"
 #include "gltf_internal.h"
@@ -19,12 +22,306 @@ namespace {
 
 [[noreturn]] void fail(const std::string& file, const std::string& what) { throw Error(file + ": " + what); }
 
-// Reads accessor elements as floats (normalised integers converted per the glTF spec), checking
-// every bound. `components` is the expected component count per element.
+std::string str(size_t v) { return std::to_string(v); }
+
+std::string read_whole_file(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) fail(path, "cannot open the file");
+  std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  if (in.bad()) fail(path, "read error");
+  return bytes;
+}
+
+uint32_t le32(const std::string& b, size_t at) {
+  uint32_t v = 0;
+  std::memcpy(&v, b.data() + at, 4);
+  return v;
+}
+
+constexpr uint32_t kChunkJson = 0x4E4F534A;  // "JSON"
+constexpr uint32_t kChunkBin = 0x004E4942;   // "BIN\0"
+
+// The GLB container (glTF 2.0 §4.4): header, then a JSON chunk and at most one BIN chunk read by
+// tinygltf. Checked here because tinygltf trusts the BIN chunk's length field by 8 bytes too much.
+// Returns the JSON chunk's position and length.
+std::pair<size_t, size_t> check_glb(const std::string& file, const std::string& b) {
+  if (b.size() < 12)
+    fail(file, "GLB header: the file has " + str(b.size()) + " bytes, fewer than the 12-byte header (truncated or not a GLB file)");
+  if (b.compare(0, 4, "glTF") != 0) fail(file, "GLB header: bad magic (the file does not start with 'glTF')");
+  if (le32(b, 4) != 2) fail(file, "GLB header: container version " + std::to_string(le32(b, 4)) + ", expected 2");
+  const size_t length = le32(b, 8);
+  if (length > b.size())
+    fail(file, "GLB header: length field says " + str(length) + " bytes but the file has " + str(b.size()) + " (truncated)");
+  if (length < b.size())
+    fail(file, "GLB header: length field says " + str(length) + " bytes but the file has " + str(b.size()) +
+                   " (corrupt length or trailing data)");
+  std::pair<size_t, size_t> json{0, 0};
+  size_t at = 12;
+  for (int chunk = 0; at < length; ++chunk) {
+    const std::string name = "GLB chunk " + std::to_string(chunk);
+    if (length - at < 8) fail(file, name + ": its 8-byte header at byte " + str(at) + " runs past the end of the file (truncated)");
+    const size_t chunk_length = le32(b, at), type = le32(b, at + 4);
+    if (chunk_length > length - at - 8)
+      fail(file, name + ": length " + str(chunk_length) + " at byte " + str(at) + " runs past the end of the file (truncated)");
+    if (chunk == 0) {
+      if (type != kChunkJson) fail(file, name + ": the first chunk must be the JSON chunk");
+      if (chunk_length == 0) fail(file, name + ": the JSON chunk is empty");
+      json = {at + 8, chunk_length};
+    } else if (chunk == 1) {
+      if (type != kChunkBin) fail(file, name + ": the second chunk must be a BIN chunk (other chunk types are not supported)");
+      if (chunk_length % 4 != 0) fail(file, name + ": BIN chunk length " + str(chunk_length) + " is not a multiple of 4");
+    }
+    at += 8 + chunk_length;
+  }
+  if (json.second == 0) fail(file, "GLB: no JSON chunk (truncated)");
+  return json;
+}
+
+constexpr size_t kMaxJsonDepth = 256;
+
+// Walks the JSON once without building it, to report syntax errors and overflowing numbers (1e999)
+// with the element they sit in, and to refuse nesting deep enough to overflow tinygltf's recursive
+// parser.
+class JsonChecker : public nlohmann::json_sax<nlohmann::json> {
+ public:
+  std::string problem;
+
+  bool null() override { return value(); }
+  bool boolean(bool) override { return value(); }
+  bool number_integer(number_integer_t) override { return value(); }
+  bool number_unsigned(number_unsigned_t) override { return value(); }
+  bool number_float(number_float_t, const string_t&) override { return value(); }
+  bool string(string_t&) override { return value(); }
+  bool binary(binary_t&) override { return value(); }
+  bool start_object(std::size_t) override { return open(false); }
+  bool key(string_t& k) override {
+    stack_.back().key = k;
+    return true;
+  }
+  bool end_object() override { return close(); }
+  bool start_array(std::size_t) override { return open(true); }
+  bool end_array() override { return close(); }
+  bool parse_error(std::size_t, const std::string&, const nlohmann::detail::exception& e) override {
+    std::string what = e.what();
+    if (const size_t bracket = what.find("] "); what.rfind("[json.exception", 0) == 0 && bracket != std::string::npos)
+      what = what.substr(bracket + 2);
+    problem = where() + what;
+    return false;
+  }
+
+ private:
+  struct Level {
+    bool array;
+    size_t index = 0;
+    std::string key;
+  };
+  std::vector<Level> stack_;
+
+  bool value() {
+    if (stack_.empty()) return true;
+    if (stack_.back().array) ++stack_.back().index;
+    else stack_.back().key.clear();
+    return true;
+  }
+  bool open(bool array) {
+    if (stack_.size() >= kMaxJsonDepth) {
+      problem = where() + "nested deeper than " + str(kMaxJsonDepth) + " levels";
+      return false;
+    }
+    stack_.push_back({array, 0, {}});
+    return true;
+  }
+  bool close() {
+    stack_.pop_back();
+    return value();
+  }
+  // "in nodes[5].translation[1]: " for the element being read (the first levels only when deep).
+  std::string where() const {
+    std::string path;
+    for (size_t i = 0; i < stack_.size(); ++i) {
+      const Level& l = stack_[i];
+      if (i == 8 && stack_.size() > 12) {
+        path += "... (" + str(stack_.size()) + " levels)";
+        break;
+      }
+      if (l.array) path += "[" + str(l.index) + "]";
+      else if (!l.key.empty()) path += (path.empty() ? "" : ".") + l.key;
+    }
+    return path.empty() ? std::string() : "in " + path + ": ";
+  }
+};
+
+// What tinygltf would choke on before our own checks run (see JsonChecker), and images whose
+// bufferView bytes lie outside their buffer (tinygltf hands that range to the image callback
+// unchecked).
+void check_json(const std::string& file, const char* text, size_t size) {
+  if (size == 0) fail(file, "JSON: the document is empty");
+  JsonChecker checker;
+  if (!nlohmann::json::sax_parse(text, text + size, &checker)) fail(file, "JSON: " + checker.problem);
+  const nlohmann::json doc = nlohmann::json::parse(text, text + size);
+  if (!doc.is_object()) fail(file, "JSON: the top level is not an object");
+  const auto array = [&](const char* key) -> const nlohmann::json& {
+    static const nlohmann::json empty = nlohmann::json::array();
+    const auto it = doc.find(key);
+    return it != doc.end() && it->is_array() ? *it : empty;
+  };
+  const auto unsigned_at = [](const nlohmann::json& o, const char* key, uint64_t fallback) {
+    const auto it = o.find(key);
+    return it != o.end() && it->is_number_unsigned() ? it->get<uint64_t>() : fallback;
+  };
+  const auto& images = array("images");
+  const auto& views = array("bufferViews");
+  const auto& buffers = array("buffers");
+  for (size_t i = 0; i < images.size(); ++i) {
+    if (!images[i].is_object()) continue;
+    const uint64_t v = unsigned_at(images[i], "bufferView", UINT64_MAX);
+    if (v == UINT64_MAX) continue;
+    const std::string where = "image " + str(i) + ": bufferView " + str(v);
+    if (v >= views.size() || !views[v].is_object()) fail(file, where + " out of range (" + str(views.size()) + " bufferViews)");
+    const uint64_t buffer = unsigned_at(views[v], "buffer", UINT64_MAX);
+    if (buffer >= buffers.size() || !buffers[buffer].is_object()) fail(file, where + ": names missing buffer " + str(buffer));
+    const uint64_t offset = unsigned_at(views[v], "byteOffset", 0), length = unsigned_at(views[v], "byteLength", 0);
+    const uint64_t available = unsigned_at(buffers[buffer], "byteLength", 0);
+    if (offset > available || length > available - offset)
+      fail(file, where + ": bytes " + str(offset) + " + " + str(length) + " run past the end of buffer " + str(buffer) +
+                     " (" + str(available) + " bytes)");
+  }
+}
+
+// External buffers and images are looked up beside the document only (tinygltf also tries the
+// process's working folder, which would pick up an unrelated file of the same name).
+struct BesideDocument {
+  std::string folder;  // absolute, with a trailing '/'
+};
+
+bool exists_beside_document(const std::string& path, void* user) {
+  const auto* beside = static_cast<const BesideDocument*>(user);
+  return path.rfind(beside->folder, 0) == 0 && tinygltf::FileExists(path, nullptr);
+}
+
+std::string expand_nothing(const std::string& path, void*) { return path; }
+
+bool read_beside_document(std::vector<unsigned char>* out, std::string* err, const std::string& path, void*) {
+  return tinygltf::ReadWholeFile(out, err, path, nullptr);
+}
+
+bool write_nothing(std::string* err, const std::string& path, const std::vector<unsigned char>&, void*) {
+  if (err) *err += "the reader does not write files (" + path + ")\n";
+  return false;
+}
+
+// Index references and byte ranges of the whole document, so nothing below (and no writer that puts
+// the document back) meets an index or a byte range that is not there.
+void check_document(const std::string& file, const tinygltf::Model& m) {
+  const auto ref = [&](const std::string& where, const char* kind, int index, size_t count, bool optional) {
+    if (optional && index == -1) return;
+    if (index < 0 || static_cast<size_t>(index) >= count)
+      fail(file, where + ": " + kind + " " + std::to_string(index) + " out of range (the file has " + str(count) + ")");
+  };
+  for (size_t i = 0; i < m.bufferViews.size(); ++i) {
+    const tinygltf::BufferView& v = m.bufferViews[i];
+    const std::string where = "bufferView " + str(i);
+    ref(where, "buffer", v.buffer, m.buffers.size(), false);
+    const size_t available = m.buffers[v.buffer].data.size();
+    if (v.byteOffset > available || v.byteLength > available - v.byteOffset)
+      fail(file, where + ": bytes " + str(v.byteOffset) + " + " + str(v.byteLength) + " run past the end of buffer " +
+                     std::to_string(v.buffer) + " (" + str(available) + " bytes)");
+  }
+  const auto fits = [](size_t offset, size_t count, size_t stride, size_t element, size_t length) {
+    return offset <= length && element <= length - offset && (count <= 1 || (count - 1) <= (length - offset - element) / stride);
+  };
+  for (size_t i = 0; i < m.accessors.size(); ++i) {
+    const tinygltf::Accessor& a = m.accessors[i];
+    const std::string where = "accessor " + str(i);
+    ref(where, "bufferView", a.bufferView, m.bufferViews.size(), true);
+    const int csize = tinygltf::GetComponentSizeInBytes(static_cast<uint32_t>(a.componentType));
+    const int components = tinygltf::GetNumComponentsInType(static_cast<uint32_t>(a.type));
+    if (csize <= 0) fail(file, where + ": unknown componentType " + std::to_string(a.componentType));
+    if (components <= 0) fail(file, where + ": unknown type " + std::to_string(a.type));
+    if (a.count == 0) fail(file, where + ": count is 0 (an accessor holds at least one element)");
+    if (a.count > (size_t{1} << 28)) fail(file, where + ": count " + str(a.count) + " is implausibly large");
+    const size_t element = static_cast<size_t>(csize) * components;
+    if (a.bufferView >= 0) {
+      const tinygltf::BufferView& v = m.bufferViews[a.bufferView];
+      const size_t stride = v.byteStride ? v.byteStride : element;
+      if (!fits(a.byteOffset, a.count, stride, element, v.byteLength))
+        fail(file, where + ": count " + str(a.count) + " (" + str(element) + "-byte elements, stride " + str(stride) +
+                       ", from byte " + str(a.byteOffset) + ") runs past the end of bufferView " + std::to_string(a.bufferView) +
+                       " (" + str(v.byteLength) + " bytes)");
+    }
+    if (a.sparse.isSparse) {
+      const auto& sp = a.sparse;
+      if (sp.count <= 0 || static_cast<size_t>(sp.count) > a.count)
+        fail(file, where + ": sparse count " + std::to_string(sp.count) + " is not in 1.." + str(a.count));
+      ref(where + " sparse indices", "bufferView", sp.indices.bufferView, m.bufferViews.size(), false);
+      ref(where + " sparse values", "bufferView", sp.values.bufferView, m.bufferViews.size(), false);
+      const int isize = tinygltf::GetComponentSizeInBytes(static_cast<uint32_t>(sp.indices.componentType));
+      if (isize <= 0 || sp.indices.componentType == TINYGLTF_COMPONENT_TYPE_FLOAT)
+        fail(file, where + ": sparse indices have componentType " + std::to_string(sp.indices.componentType));
+      if (sp.indices.byteOffset < 0 || sp.values.byteOffset < 0) fail(file, where + ": negative sparse byteOffset");
+      const size_t n = static_cast<size_t>(sp.count);
+      if (!fits(sp.indices.byteOffset, n, isize, isize, m.bufferViews[sp.indices.bufferView].byteLength))
+        fail(file, where + ": sparse indices run past the end of bufferView " + std::to_string(sp.indices.bufferView));
+      if (!fits(sp.values.byteOffset, n, element, element, m.bufferViews[sp.values.bufferView].byteLength))
+        fail(file, where + ": sparse values run past the end of bufferView " + std::to_string(sp.values.bufferView));
+    }
+  }
+  for (size_t i = 0; i < m.images.size(); ++i) ref("image " + str(i), "bufferView", m.images[i].bufferView, m.bufferViews.size(), true);
+  for (size_t i = 0; i < m.textures.size(); ++i) {
+    ref("texture " + str(i), "sampler", m.textures[i].sampler, m.samplers.size(), true);
+    ref("texture " + str(i), "image", m.textures[i].source, m.images.size(), true);
+  }
+  for (size_t i = 0; i < m.materials.size(); ++i) {
+    const tinygltf::Material& mat = m.materials[i];
+    const std::string where = "material " + str(i);
+    ref(where + " baseColorTexture", "texture", mat.pbrMetallicRoughness.baseColorTexture.index, m.textures.size(), true);
+    ref(where + " metallicRoughnessTexture", "texture", mat.pbrMetallicRoughness.metallicRoughnessTexture.index,
+        m.textures.size(), true);
+    ref(where + " normalTexture", "texture", mat.normalTexture.index, m.textures.size(), true);
+    ref(where + " occlusionTexture", "texture", mat.occlusionTexture.index, m.textures.size(), true);
+    ref(where + " emissiveTexture", "texture", mat.emissiveTexture.index, m.textures.size(), true);
+  }
+  for (size_t i = 0; i < m.meshes.size(); ++i)
+    for (size_t p = 0; p < m.meshes[i].primitives.size(); ++p) {
+      const tinygltf::Primitive& prim = m.meshes[i].primitives[p];
+      const std::string where = "mesh " + str(i) + " primitive " + str(p);
+      for (const auto& [name, accessor] : prim.attributes) ref(where + " attribute " + name, "accessor", accessor, m.accessors.size(), false);
+      ref(where + " indices", "accessor", prim.indices, m.accessors.size(), true);
+      ref(where, "material", prim.material, m.materials.size(), true);
+      for (size_t t = 0; t < prim.targets.size(); ++t)
+        for (const auto& [name, accessor] : prim.targets[t])
+          ref(where + " morph target " + str(t) + " " + name, "accessor", accessor, m.accessors.size(), false);
+    }
+  for (size_t i = 0; i < m.nodes.size(); ++i) {
+    const tinygltf::Node& n = m.nodes[i];
+    const std::string where = "node " + str(i);
+    ref(where, "mesh", n.mesh, m.meshes.size(), true);
+    ref(where, "skin", n.skin, m.skins.size(), true);
+    ref(where, "camera", n.camera, m.cameras.size(), true);
+  }
+  for (size_t i = 0; i < m.skins.size(); ++i) {
+    ref("skin " + str(i) + " inverseBindMatrices", "accessor", m.skins[i].inverseBindMatrices, m.accessors.size(), true);
+    ref("skin " + str(i) + " skeleton", "node", m.skins[i].skeleton, m.nodes.size(), true);
+  }
+  for (size_t i = 0; i < m.animations.size(); ++i) {
+    const tinygltf::Animation& anim = m.animations[i];
+    for (size_t s = 0; s < anim.samplers.size(); ++s) {
+      const std::string where = "animation " + str(i) + " sampler " + str(s);
+      ref(where + " input", "accessor", anim.samplers[s].input, m.accessors.size(), false);
+      ref(where + " output", "accessor", anim.samplers[s].output, m.accessors.size(), false);
+    }
+  }
+  for (size_t i = 0; i < m.scenes.size(); ++i)
+    for (int node : m.scenes[i].nodes) ref("scene " + str(i), "node", node, m.nodes.size(), false);
+  ref("the document's default scene", "scene", m.defaultScene, m.scenes.size(), true);
+}
+
+// Reads accessor elements as floats (normalised integers converted per the glTF spec). The byte
+// range was checked by check_document; `components` is the expected component count per element.
 std::vector<float> read_floats(const std::string& file, const tinygltf::Model& m, int index, int components,
                                const std::string& element) {
   if (index < 0 || index >= static_cast<int>(m.accessors.size()))
-    fail(file, element + ": accessor index " + std::to_string(index) + " out of range");
+    fail(file, element + ": accessor " + std::to_string(index) + " out of range (" + str(m.accessors.size()) + " accessors)");
   const tinygltf::Accessor& a = m.accessors[index];
   const std::string where = element + ": accessor " + std::to_string(index);
   const int have = tinygltf::GetNumComponentsInType(static_cast<uint32_t>(a.type));
@@ -33,23 +330,12 @@ std::vector<float> read_floats(const std::string& file, const tinygltf::Model& m
   if (a.sparse.isSparse) fail(file, where + ": sparse accessors are not supported here");
   const int csize = tinygltf::GetComponentSizeInBytes(static_cast<uint32_t>(a.componentType));
   if (csize <= 0) fail(file, where + ": unknown component type " + std::to_string(a.componentType));
-  if (a.count > (size_t{1} << 28)) fail(file, where + ": count " + std::to_string(a.count) + " is implausibly large");
   std::vector<float> out(a.count * components, 0.0f);
   if (a.bufferView < 0) return out;  // all zeros, as the spec says
-  if (a.bufferView >= static_cast<int>(m.bufferViews.size()))
-    fail(file, where + ": bufferView " + std::to_string(a.bufferView) + " out of range");
   const tinygltf::BufferView& v = m.bufferViews[a.bufferView];
-  if (v.buffer < 0 || v.buffer >= static_cast<int>(m.buffers.size()))
-    fail(file, where + ": bufferView " + std::to_string(a.bufferView) + " names missing buffer " + std::to_string(v.buffer));
   const std::vector<unsigned char>& data = m.buffers[v.buffer].data;
-  if (v.byteOffset + v.byteLength > data.size())
-    fail(file, where + ": bufferView " + std::to_string(a.bufferView) + " runs past the end of buffer " +
-                   std::to_string(v.buffer) + " (" + std::to_string(data.size()) + " bytes)");
   const size_t elem = static_cast<size_t>(csize) * components;
   const size_t stride = v.byteStride ? v.byteStride : elem;
-  if (a.count > 0 && a.byteOffset + stride * (a.count - 1) + elem > v.byteLength)
-    fail(file, where + ": " + std::to_string(a.count) + " elements run past the end of bufferView " +
-                   std::to_string(a.bufferView));
   const unsigned char* base = data.data() + v.byteOffset + a.byteOffset;
   for (size_t i = 0; i < a.count; ++i) {
     const unsigned char* e = base + i * stride;
@@ -65,18 +351,34 @@ std::vector<float> read_floats(const std::string& file, const tinygltf::Model& m
         case TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT: { uint32_t q; std::memcpy(&q, p, 4); x = static_cast<float>(q); break; }
         default: fail(file, where + ": unsupported component type " + std::to_string(a.componentType));
       }
-      if (!std::isfinite(x)) fail(file, where + ": element " + std::to_string(i) + " is not a finite number");
+      if (!std::isfinite(x)) fail(file, where + ": element " + str(i) + " is not a finite number");
       out[i * components + c] = x;
     }
   }
   return out;
 }
 
+bool finite_all(const std::vector<double>& v) {
+  return std::all_of(v.begin(), v.end(), [](double x) { return std::isfinite(x); });
+}
+
 Transform node_transform(const std::string& file, const tinygltf::Node& n, int index) {
+  const std::string where = "node " + std::to_string(index) + " ('" + n.name + "')";
+  const auto check = [&](const std::vector<double>& v, size_t size, const char* property) {
+    if (!v.empty() && v.size() != size)
+      fail(file, where + ": " + property + " has " + str(v.size()) + " numbers, expected " + str(size));
+    if (!finite_all(v)) fail(file, where + ": " + property + " is not finite");
+  };
+  check(n.matrix, 16, "matrix");
+  check(n.translation, 3, "translation");
+  check(n.rotation, 4, "rotation");
+  check(n.scale, 3, "scale");
   Transform t;
   if (n.matrix.size() == 16) {
     glm::mat4 m;
     for (int i = 0; i < 16; ++i) glm::value_ptr(m)[i] = static_cast<float>(n.matrix[i]);
+    if (std::abs(m[0][3]) + std::abs(m[1][3]) + std::abs(m[2][3]) + std::abs(m[3][3] - 1.0f) > 1e-5f)
+      fail(file, where + ": matrix is not affine (its last row is not 0, 0, 0, 1)");
     t = Transform::from_matrix(m);
   } else {
     if (n.translation.size() == 3) t.translation = {n.translation[0], n.translation[1], n.translation[2]};
@@ -85,8 +387,8 @@ Transform node_transform(const std::string& file, const tinygltf::Node& n, int i
   }
   const float q = glm::length(t.rotation);
   if (!std::isfinite(q) || !std::isfinite(t.translation.x + t.translation.y + t.translation.z + t.scale.x + t.scale.y + t.scale.z))
-    fail(file, "node " + std::to_string(index) + " ('" + n.name + "'): non-finite transform");
-  if (q < 1e-6f) fail(file, "node " + std::to_string(index) + " ('" + n.name + "'): zero rotation quaternion");
+    fail(file, where + ": transform out of float range");
+  if (q < 1e-6f) fail(file, where + ": zero rotation quaternion");
   t.rotation = t.rotation / q;
   return t;
 }
@@ -105,27 +407,28 @@ NodeGraph build_graph(const std::string& file, const tinygltf::Model& m) {
   for (int i = 0; i < n; ++i) {
     g.local[i] = node_transform(file, m.nodes[i], i);
     for (int c : m.nodes[i].children) {
-      if (c < 0 || c >= n) fail(file, "node " + std::to_string(i) + ": child index " + std::to_string(c) + " out of range");
-      if (c == i) fail(file, "node " + std::to_string(i) + ": is its own child (cycle)");
-      if (g.parent[c] != -1) fail(file, "node " + std::to_string(c) + ": has two parents (" + std::to_string(g.parent[c]) + " and " + std::to_string(i) + ")");
+      if (c < 0 || c >= n)
+        fail(file, "node " + std::to_string(i) + ": child node " + std::to_string(c) + " out of range (" + str(m.nodes.size()) + " nodes)");
+      if (c == i) fail(file, "node " + std::to_string(i) + ": is its own child (a cycle)");
+      if (g.parent[c] != -1)
+        fail(file, "node " + std::to_string(c) + ": has two parents (nodes " + std::to_string(g.parent[c]) + " and " + std::to_string(i) + ")");
       g.parent[c] = i;
     }
   }
-  // Cycle check: walking up from any node must reach a root within n steps.
-  for (int i = 0; i < n; ++i) {
-    int p = i, steps = 0;
-    while (p != -1 && steps <= n) p = g.parent[p], ++steps;
-    if (p != -1) fail(file, "node " + std::to_string(i) + ": the node hierarchy has a cycle");
-  }
+  // Top-down from the parentless nodes; with one parent per node, whatever is not reached lies on a cycle.
   g.world.assign(n, glm::mat4(1.0f));
-  std::vector<char> done(n, 0);
-  std::function<void(int)> resolve = [&](int i) {
-    if (done[i]) return;
-    if (g.parent[i] >= 0) resolve(g.parent[i]);
-    g.world[i] = (g.parent[i] >= 0 ? g.world[g.parent[i]] : glm::mat4(1.0f)) * g.local[i].matrix();
-    done[i] = 1;
-  };
-  for (int i = 0; i < n; ++i) resolve(i);
+  std::vector<char> reached(n, 0);
+  std::vector<int> queue;
+  for (int i = 0; i < n; ++i)
+    if (g.parent[i] == -1) queue.push_back(i), reached[i] = 1, g.world[i] = g.local[i].matrix();
+  for (size_t q = 0; q < queue.size(); ++q)
+    for (int c : m.nodes[queue[q]].children) {
+      g.world[c] = g.world[queue[q]] * g.local[c].matrix();
+      reached[c] = 1;
+      queue.push_back(c);
+    }
+  for (int i = 0; i < n; ++i)
+    if (!reached[i]) fail(file, "node " + std::to_string(i) + " ('" + m.nodes[i].name + "'): the node hierarchy has a cycle through it");
   return g;
 }
 
@@ -167,8 +470,20 @@ int pick_skin(const std::string& file, const tinygltf::Model& m, std::vector<std
 
 }  // namespace
 
-bool keep_image_bytes(tinygltf::Image* image, int, std::string*, std::string*, int, int, const unsigned char* bytes,
-                      int size, void*) {
+bool keep_image_bytes(tinygltf::Image* image, int index, std::string* err, std::string*, int, int,
+                      const unsigned char* bytes, int size, void* user) {
+  // The reader passes its model: tinygltf does not check that an image's bufferView lies inside its
+  // buffer (read_gltf's JSON check does, this is the second line).
+  if (const auto* m = static_cast<const tinygltf::Model*>(user); m && image->bufferView >= 0) {
+    const size_t v = static_cast<size_t>(image->bufferView);
+    const bool inside = v < m->bufferViews.size() && static_cast<size_t>(m->bufferViews[v].buffer) < m->buffers.size() &&
+                        m->bufferViews[v].byteOffset + static_cast<size_t>(std::max(size, 0)) <=
+                            m->buffers[m->bufferViews[v].buffer].data.size();
+    if (!inside) {
+      if (err) *err += "image " + std::to_string(index) + ": bufferView " + std::to_string(v) + " runs past the end of its buffer\n";
+      return false;
+    }
+  }
   image->image.assign(bytes, bytes + std::max(size, 0));
   image->as_is = true;
   return true;
@@ -177,29 +492,49 @@ bool keep_image_bytes(tinygltf::Image* image, int, std::string*, std::string*, i
 Result<Character> read_gltf(const std::string& path) {
   try {
     std::error_code ec;
-    if (!std::filesystem::is_regular_file(path, ec)) return Error(path + ": no such file");
+    if (!std::filesystem::exists(path, ec)) return Error(path + ": no such file");
+    if (!std::filesystem::is_regular_file(path, ec)) return Error(path + ": not a regular file");
+    const std::string bytes = read_whole_file(path);
+    if (bytes.size() > std::numeric_limits<uint32_t>::max()) return Error(path + ": larger than 4 GiB, which glTF does not allow");
+    std::string ext = std::filesystem::path(path).extension().string();
+    std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+    // A GLB is recognised by its magic too, whatever the file is called.
+    const bool binary = ext == ".glb" || bytes.compare(0, 4, "glTF") == 0;
+    std::pair<size_t, size_t> json{0, bytes.size()};
+    if (binary) json = check_glb(path, bytes);
+    check_json(path, bytes.data() + json.first, json.second);
+
     auto asset = std::make_shared<GltfAsset>();
     tinygltf::Model& m = asset->model;
     tinygltf::TinyGLTF loader;
-    loader.SetImageLoader(keep_image_bytes, nullptr);
+    loader.SetImageLoader(keep_image_bytes, &m);
     loader.SetStoreOriginalJSONForExtrasAndExtensions(false);
+    BesideDocument beside{std::filesystem::absolute(path).parent_path().string()};
+    if (beside.folder.empty() || beside.folder.back() != '/') beside.folder += '/';
+    loader.SetFsCallbacks({exists_beside_document, expand_nothing, read_beside_document, write_nothing, &beside});
     std::string err, warn;
-    const std::string ext = std::filesystem::path(path).extension().string();
     bool ok = false;
     try {
-      ok = (ext == ".glb" || ext == ".GLB") ? loader.LoadBinaryFromFile(&m, &err, &warn, path)
-                                           : loader.LoadASCIIFromFile(&m, &err, &warn, path);
+      const auto* data = reinterpret_cast<const unsigned char*>(bytes.data());
+      ok = binary ? loader.LoadBinaryFromMemory(&m, &err, &warn, data, static_cast<unsigned int>(bytes.size()), beside.folder)
+                  : loader.LoadASCIIFromString(&m, &err, &warn, bytes.data(), static_cast<unsigned int>(bytes.size()),
+                                               beside.folder);
     } catch (const std::exception& e) {
       return Error(path + ": not a valid glTF document: " + e.what());
     }
     if (!ok) {
       while (!err.empty() && (err.back() == '\n' || err.back() == ' ')) err.pop_back();
-      return Error(path + ": cannot parse glTF: " + (err.empty() ? "unknown error" : err));
+      for (size_t at; (at = err.find('\n')) != std::string::npos;) err.replace(at, 1, "; ");
+      return Error(path + ": cannot load the glTF document: " + (err.empty() ? "unknown error" : err));
     }
+    check_document(path, m);
 
     Character ch;
     ch.path = path;
     ch.format = FileFormat::kGltf;
+    for (size_t i = 0; i < m.images.size(); ++i)
+      if (m.images[i].image.empty() && !m.images[i].uri.empty() && m.images[i].uri.rfind("data:", 0) != 0)
+        ch.notes.push_back("image " + str(i) + " ('" + m.images[i].uri + "') cannot be read; a writer keeps the reference as it is");
     const NodeGraph g = build_graph(path, m);
     const int skin_index = pick_skin(path, m, ch.notes);
     if (skin_index < 0) return Error(path + ": has no skin, so no skeleton to retarget (a skinned glTF is required)");
@@ -276,6 +611,9 @@ Result<Character> read_gltf(const std::string& path) {
       std::vector<glm::mat4> world_reading(skin.joints.size());
       for (size_t k = 0; k < skin.joints.size(); ++k) {
         glm::mat4 om = glm::make_mat4(ibm.data() + 16 * k);
+        if (std::abs(om[0][3]) + std::abs(om[1][3]) + std::abs(om[2][3]) + std::abs(om[3][3] - 1.0f) > 1e-5f)
+          return Error(path + ": skin " + std::to_string(skin_index) + ": inverse bind matrix of joint '" +
+                       m.nodes[skin.joints[k]].name + "' is not affine (its last row is not 0, 0, 0, 1)");
         if (std::abs(glm::determinant(om)) < 1e-12f)
           return Error(path + ": skin " + std::to_string(skin_index) + ": inverse bind matrix of joint '" +
                        m.nodes[skin.joints[k]].name + "' is singular");
@@ -314,10 +652,6 @@ Result<Character> read_gltf(const std::string& path) {
     for (size_t ni = 0; ni < m.nodes.size(); ++ni) {
       const tinygltf::Node& node = m.nodes[ni];
       if (node.mesh < 0) continue;
-      if (node.mesh >= static_cast<int>(m.meshes.size()))
-        return Error(path + ": node " + std::to_string(ni) + ": mesh index " + std::to_string(node.mesh) + " out of range");
-      if (node.skin >= static_cast<int>(m.skins.size()))
-        return Error(path + ": node " + std::to_string(ni) + ": skin index " + std::to_string(node.skin) + " out of range");
       if (node.skin >= 0) {
         const auto& sj = m.skins[node.skin].joints;
         for (const auto& prim : m.meshes[node.mesh].primitives) {
@@ -331,9 +665,10 @@ Result<Character> read_gltf(const std::string& path) {
             if (jv.size() != wv.size()) return Error(path + ": " + elem + ": joint and weight counts differ");
             for (size_t v = 0; v < jv.size(); ++v) {
               if (wv[v] <= 0.0f) continue;
+              if (!(jv[v] >= 0.0f && jv[v] < static_cast<float>(sj.size())))
+                return Error(path + ": " + elem + ": vertex " + str(v / 4) + " names joint " + std::to_string(jv[v]) +
+                             ", out of range for skin " + std::to_string(node.skin) + " (" + str(sj.size()) + " joints)");
               const size_t k = static_cast<size_t>(jv[v]);
-              if (jv[v] < 0 || k >= sj.size())
-                return Error(path + ": " + elem + ": joint index " + std::to_string(k) + " out of range for skin " + std::to_string(node.skin));
               auto it = joint_of_node.find(sj[k]);
               if (it != joint_of_node.end()) s.deforms[it->second] = 1;
             }
@@ -360,11 +695,14 @@ Result<Character> read_gltf(const std::string& path) {
       std::vector<float> all_times;
       for (size_t ci = 0; ci < anim.channels.size(); ++ci) {
         const tinygltf::AnimationChannel& c = anim.channels[ci];
-        const std::string elem = "animation " + std::to_string(ai) + " ('" + anim.name + "') channel " + std::to_string(ci);
+        const std::string elem = "animation " + std::to_string(ai) + (anim.name.empty() ? "" : " ('" + anim.name + "')") +
+                                 " channel " + std::to_string(ci);
         if (c.sampler < 0 || c.sampler >= static_cast<int>(anim.samplers.size()))
-          return Error(path + ": " + elem + ": sampler index " + std::to_string(c.sampler) + " out of range");
+          return Error(path + ": " + elem + ": sampler " + std::to_string(c.sampler) + " out of range (" +
+                       str(anim.samplers.size()) + " samplers)");
         if (c.target_node < 0 || c.target_node >= static_cast<int>(m.nodes.size()))
-          return Error(path + ": " + elem + ": target node " + std::to_string(c.target_node) + " out of range");
+          return Error(path + ": " + elem + ": target node " + std::to_string(c.target_node) + " out of range (" +
+                       str(m.nodes.size()) + " nodes)");
         const tinygltf::AnimationSampler& sm = anim.samplers[c.sampler];
         Channel out;
         if (c.target_path == "translation") out.path = ChannelPath::kTranslation;
@@ -380,7 +718,8 @@ Result<Character> read_gltf(const std::string& path) {
         if (out.times.empty()) return Error(path + ": " + elem + ": sampler has no keys");
         for (size_t k = 1; k < out.times.size(); ++k)
           if (!(out.times[k] > out.times[k - 1]))
-            return Error(path + ": " + elem + ": key times are not strictly increasing at key " + std::to_string(k));
+            return Error(path + ": " + elem + ": key times are not strictly increasing at key " + std::to_string(k) + " (" +
+                         std::to_string(out.times[k - 1]) + " s, then " + std::to_string(out.times[k]) + " s)");
         all_times.insert(all_times.end(), out.times.begin(), out.times.end());
         const auto joint = joint_of_node.find(c.target_node);
         const auto anc = ancestor_of_node.find(c.target_node);
@@ -392,6 +731,12 @@ Result<Character> read_gltf(const std::string& path) {
         if (out.values.size() != out.times.size() * per_key)
           return Error(path + ": " + elem + ": " + std::to_string(out.values.size() / per_key) + " output values for " +
                        std::to_string(out.times.size()) + " key times");
+        if (out.path == ChannelPath::kRotation)
+          for (size_t k = 0; k < out.times.size(); ++k) {
+            const float* q = out.values.data() + k * per_key + (per_key == 12 ? 4 : 0);  // cubic: the value, not a tangent
+            if (q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3] < 1e-12f)
+              return Error(path + ": " + elem + ": rotation key " + str(k) + " is a zero quaternion");
+          }
         clip.channels.push_back(std::move(out));
       }
       std::sort(all_times.begin(), all_times.end());

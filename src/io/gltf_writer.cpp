@@ -6,11 +6,14 @@
 #undef TINYGLTF_IMPLEMENTATION
 
 #include <algorithm>
+#include <cctype>
+#include <cmath>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <map>
 #include <random>
+#include <set>
 
 #include "chainshift/io.h"
 #include "gltf_internal.h"
@@ -55,13 +58,104 @@ int append_accessor(tinygltf::Model& m, const std::vector<float>& values, int ty
   return static_cast<int>(m.accessors.size()) - 1;
 }
 
+// Image files written beside a .gltf: one name per image, never one of the .bin names.
+struct ImageFiles {
+  std::set<std::string> used;
+};
+
+int hex_digit(char c) {
+  if (c >= '0' && c <= '9') return c - '0';
+  if (c >= 'a' && c <= 'f') return c - 'a' + 10;
+  if (c >= 'A' && c <= 'F') return c - 'A' + 10;
+  return -1;
+}
+
+// The file name a relative URI's last segment stands for ("my%20skin.png" -> "my skin.png").
+std::string decode_uri_name(const std::string& name) {
+  std::string out;
+  for (size_t i = 0; i < name.size(); ++i) {
+    if (name[i] == '%' && i + 2 < name.size() && hex_digit(name[i + 1]) >= 0 && hex_digit(name[i + 2]) >= 0) {
+      out += static_cast<char>(hex_digit(name[i + 1]) * 16 + hex_digit(name[i + 2]));
+      i += 2;
+    } else {
+      out += name[i];
+    }
+  }
+  return out;
+}
+
+// A URI for a file name we chose (letters, digits and -._~ as they are, the rest %-escaped).
+std::string encode_uri_name(const std::string& name) {
+  static const char* kHex = "0123456789ABCDEF";
+  std::string out;
+  for (unsigned char c : name) {
+    if (std::isalnum(c) || c == '-' || c == '.' || c == '_' || c == '~') out += static_cast<char>(c);
+    else out += std::string("%") + kHex[c >> 4] + kHex[c & 15];
+  }
+  return out;
+}
+
+// Writes an image's original bytes beside the .gltf under its own file name (a numbered variant
+// when two images share one). Images that kept no bytes (their file was missing when read) and
+// data URIs keep their original URI.
 bool copy_image_bytes(const std::string* basepath, const std::string* filename, const tinygltf::Image* image, bool,
-                      std::string* out_uri, void*) {
-  if (image->uri.rfind("data:", 0) == 0) return false;  // keep the data URI as it was
-  std::ofstream out(fs::path(*basepath) / *filename, std::ios::binary);
+                      std::string* out_uri, void* user) {
+  if (image->uri.empty() || image->uri.rfind("data:", 0) == 0 || image->image.empty()) return false;
+  auto* files = static_cast<ImageFiles*>(user);
+  std::string name = decode_uri_name(*filename);
+  if (name.empty() || name == "." || name == ".." || name.find_first_of("/\\") != std::string::npos) name = "image";
+  const fs::path original(name);
+  for (int k = 1; files->used.count(name); ++k)
+    name = original.stem().string() + "_" + std::to_string(k) + original.extension().string();
+  files->used.insert(name);
+  std::ofstream out(fs::path(*basepath) / name, std::ios::binary);
   out.write(reinterpret_cast<const char*>(image->image.data()), static_cast<std::streamsize>(image->image.size()));
-  *out_uri = *filename;
+  out.close();
+  *out_uri = name == decode_uri_name(*filename) ? *filename : encode_uri_name(name);
   return static_cast<bool>(out);
+}
+
+// Checks a new clip before anything is written: the glTF it becomes must be valid.
+void check_new_clip(const std::string& out_path, const Clip& clip, size_t index) {
+  for (size_t k = 0; k < clip.channels.size(); ++k) {
+    const Channel& c = clip.channels[k];
+    const std::string where = out_path + ": new clip " + std::to_string(index) + " ('" + clip.name + "') channel " +
+                              std::to_string(k) + " (target " + std::to_string(c.target) + ")";
+    const size_t per_key = static_cast<size_t>(c.components()) * (c.interpolation == Interpolation::kCubicSpline ? 3 : 1);
+    if (c.values.size() != c.times.size() * per_key)
+      throw Error(where + ": " + std::to_string(c.values.size()) + " values for " + std::to_string(c.times.size()) +
+                  " key times (expected " + std::to_string(c.times.size() * per_key) + ")");
+    for (size_t i = 0; i < c.times.size(); ++i) {
+      if (!std::isfinite(c.times[i])) throw Error(where + ": key time " + std::to_string(i) + " is not finite");
+      if (i > 0 && !(c.times[i] > c.times[i - 1]))
+        throw Error(where + ": key times are not strictly increasing at key " + std::to_string(i));
+    }
+    for (size_t i = 0; i < c.values.size(); ++i)
+      if (!std::isfinite(c.values[i])) throw Error(where + ": value " + std::to_string(i) + " is not finite");
+    if (c.path == ChannelPath::kRotation)
+      for (size_t i = 0; i < c.times.size(); ++i) {
+        const float* q = c.values.data() + i * per_key + (per_key == 12 ? 4 : 0);
+        if (q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3] < 1e-12f)
+          throw Error(where + ": rotation key " + std::to_string(i) + " is a zero quaternion");
+      }
+  }
+}
+
+// A .glb holds one buffer: later buffers move into buffer 0 and their bufferViews follow.
+void merge_buffers(tinygltf::Model& m) {
+  if (m.buffers.size() < 2) return;
+  auto& data = m.buffers[0].data;
+  std::vector<size_t> base(m.buffers.size(), 0);
+  for (size_t b = 1; b < m.buffers.size(); ++b) {
+    while (data.size() % 4) data.push_back(0);
+    base[b] = data.size();
+    data.insert(data.end(), m.buffers[b].data.begin(), m.buffers[b].data.end());
+  }
+  for (auto& v : m.bufferViews) {
+    v.byteOffset += base[static_cast<size_t>(v.buffer)];
+    v.buffer = 0;
+  }
+  m.buffers.resize(1);
 }
 
 std::string mime_from_uri(const std::string& uri) {
@@ -112,18 +206,21 @@ Status write_gltf(const Character& target, std::span<const Clip> new_clips, cons
   try {
     std::shared_ptr<const GltfAsset> source = std::static_pointer_cast<const GltfAsset>(target.asset);
     if (target.format != FileFormat::kGltf || !source) source = skeleton_document(target.skeleton);
-    GltfAsset doc = *source;  // a copy: the character stays as it was read
-    tinygltf::Model& m = doc.model;
     const fs::path out(out_path);
     std::string ext = out.extension().string();
     std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
     const bool binary = ext == ".glb";
     if (!binary && ext != ".gltf") return Error(out_path + ": output must end in .glb or .gltf");
+    const fs::path folder = out.has_parent_path() ? out.parent_path() : fs::path(".");
+    std::error_code ec;
+    if (!fs::is_directory(folder, ec)) return Error(out_path + ": output folder '" + folder.string() + "' does not exist");
+    for (size_t i = 0; i < new_clips.size(); ++i) check_new_clip(out_path, new_clips[i], i);
 
+    GltfAsset doc = *source;  // a copy: the character stays as it was read
+    tinygltf::Model& m = doc.model;
     for (const Clip& clip : new_clips) {
       tinygltf::Animation anim;
       anim.name = clip.name;
-      std::map<const std::vector<float>*, int> time_accessor;
       std::map<std::vector<float>, int> time_by_value;
       for (const Channel& c : clip.channels) {
         int node = -1;
@@ -154,29 +251,34 @@ Status write_gltf(const Character& target, std::span<const Clip> new_clips, cons
     }
 
     const std::string stem = out.stem().string();
+    ImageFiles image_files;
     if (binary) {
-      // One self-contained file: external images move into buffer 0.
+      // One self-contained file: every buffer and the external images move into buffer 0 (images
+      // whose file was missing when read keep their reference).
+      merge_buffers(m);
       for (auto& image : m.images) {
-        if (image.bufferView >= 0 || image.uri.empty() || image.uri.rfind("data:", 0) == 0) continue;
+        if (image.bufferView >= 0 || image.uri.empty() || image.uri.rfind("data:", 0) == 0 || image.image.empty()) continue;
         image.bufferView = append_view(m, image.image.data(), image.image.size());
         if (image.mimeType.empty()) image.mimeType = mime_from_uri(image.uri);
         image.uri.clear();
       }
-    }
-    for (size_t b = 0; b < m.buffers.size(); ++b) {
-      if (binary && b == 0) m.buffers[b].uri.clear();
-      else m.buffers[b].uri = stem + (b == 0 ? "" : "_" + std::to_string(b)) + ".bin";
+      if (!m.buffers.empty()) m.buffers[0].uri.clear();
+    } else {
+      for (size_t b = 0; b < m.buffers.size(); ++b) {
+        const std::string name = stem + (b == 0 ? "" : "_" + std::to_string(b)) + ".bin";
+        m.buffers[b].uri = encode_uri_name(name);
+        image_files.used.insert(name);
+      }
+      image_files.used.insert(out.filename().string());
     }
 
-    // Write everything into a fresh temporary folder beside the output, then rename file by file,
-    // the main file last, so no reader ever sees a half-written output.
-    const fs::path folder = out.has_parent_path() ? out.parent_path() : fs::path(".");
-    std::error_code ec;
-    if (!fs::is_directory(folder, ec)) return Error(out_path + ": output folder '" + folder.string() + "' does not exist");
+    // Everything is written into a fresh temporary folder beside the output, then moved into place
+    // file by file, the main file last. Files it replaces are kept in the temporary folder until
+    // the end, so a failed move puts every earlier file back as it was.
     std::random_device rd;
     const fs::path temp = folder / ("." + out.filename().string() + ".tmp" + std::to_string(rd()));
     fs::create_directory(temp, ec);
-    if (ec) return Error(out_path + ": cannot create a temporary folder: " + ec.message());
+    if (ec) return Error(out_path + ": cannot create a temporary folder beside it: " + ec.message());
     struct Cleanup {
       fs::path dir;
       ~Cleanup() {
@@ -185,16 +287,47 @@ Status write_gltf(const Character& target, std::span<const Clip> new_clips, cons
       }
     } cleanup{temp};
     tinygltf::TinyGLTF writer;
-    writer.SetImageWriter(copy_image_bytes, nullptr);
+    writer.SetImageWriter(copy_image_bytes, &image_files);
     if (!writer.WriteGltfSceneToFile(&m, (temp / out.filename()).string(), /*embedImages=*/false,
                                      /*embedBuffers=*/false, /*prettyPrint=*/!binary, /*writeBinary=*/binary))
-      return Error(out_path + ": writing the glTF document failed");
+      return Error(out_path + ": writing the glTF document failed (disk full?)");
     std::vector<fs::path> produced;
-    for (const auto& entry : fs::directory_iterator(temp)) produced.push_back(entry.path());
-    std::stable_partition(produced.begin(), produced.end(), [&](const fs::path& p) { return p.filename() != out.filename(); });
-    for (const auto& p : produced) {
-      fs::rename(p, folder / p.filename(), ec);
-      if (ec) return Error(out_path + ": cannot move '" + p.filename().string() + "' into place: " + ec.message());
+    for (const auto& entry : fs::directory_iterator(temp)) produced.push_back(entry.path().filename());
+    std::sort(produced.begin(), produced.end());
+    std::stable_partition(produced.begin(), produced.end(), [&](const fs::path& p) { return p != out.filename(); });
+    const fs::path backups = temp / ".replaced";
+    fs::create_directory(backups, ec);
+    if (ec) return Error(out_path + ": cannot create a temporary folder: " + ec.message());
+    struct Moved {
+      fs::path name;
+      bool replaced;
+    };
+    std::vector<Moved> moved;
+    const auto undo = [&] {
+      std::error_code e;
+      for (auto it = moved.rbegin(); it != moved.rend(); ++it) {
+        fs::remove(folder / it->name, e);
+        if (it->replaced) fs::rename(backups / it->name, folder / it->name, e);
+      }
+    };
+    for (const auto& name : produced) {
+      const fs::path destination = folder / name;
+      const fs::file_status status = fs::symlink_status(destination, ec);
+      const bool replaced = fs::exists(status);
+      ec.clear();
+      if (fs::is_directory(status)) {
+        undo();
+        return Error(out_path + ": cannot write '" + name.string() + "': a folder of that name is in the way");
+      }
+      if (replaced) fs::rename(destination, backups / name, ec);
+      if (!ec) fs::rename(temp / name, destination, ec);
+      if (ec) {
+        const std::string reason = ec.message();
+        if (replaced) fs::rename(backups / name, destination, ec);
+        undo();
+        return Error(out_path + ": cannot move '" + name.string() + "' into place: " + reason);
+      }
+      moved.push_back({name, replaced});
     }
     return ok_status();
   } catch (const Error& e) {

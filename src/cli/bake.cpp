@@ -1,0 +1,401 @@
+// chainshift bake --source FILE_OR_DIR... --target FILE_OR_DIR... --out DIR [--jobs N] [--shard I/N]
+//                 [--json report.json] [--settings F] [--fps N] [--format glb|gltf|bvh] [rig options]
+//
+// Batch retargeting: every clip of every source onto every target, one job per (source, target)
+// pair, jobs on worker threads. A failing job is reported and the others go on; the exit code is 0
+// only when every job of this shard succeeded.
+#include <unistd.h>
+
+#include <algorithm>
+#include <atomic>
+#include <cctype>
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <future>
+#include <iostream>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <set>
+#include <thread>
+
+#include <nlohmann/json.hpp>
+
+#include "chainshift/io.h"
+#include "chainshift/retarget.h"
+#include "commands.h"
+#include "rig_options.h"
+
+namespace chainshift::cli {
+
+namespace {
+
+namespace fs = std::filesystem;
+
+struct BakeArgs {
+  std::vector<std::string> sources, targets;
+  std::string out_dir, report, settings, format = "glb", shard;
+  int jobs = 0;
+  float fps = -1.0f;  // < 0: not given
+  RigArgs source_rig, target_rig;
+};
+
+std::string lower(std::string s) {
+  std::transform(s.begin(), s.end(), s.begin(), [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+  return s;
+}
+
+bool has_character_extension(const fs::path& p) {
+  const std::string ext = lower(p.extension().string());
+  return ext == ".bvh" || ext == ".glb" || ext == ".gltf";
+}
+
+// Files as given; a folder stands for its .bvh/.glb/.gltf files (sorted by name, not recursive).
+std::vector<std::string> expand(const std::vector<std::string>& inputs, const std::string& what) {
+  std::vector<std::string> files;
+  for (const std::string& input : inputs) {
+    std::error_code ec;
+    if (fs::is_directory(input, ec)) {
+      std::vector<std::string> found;
+      for (const auto& entry : fs::directory_iterator(input, ec))
+        if (!entry.is_directory() && has_character_extension(entry.path())) found.push_back(entry.path().string());
+      if (ec) throw Error(input + ": cannot list the folder: " + ec.message());
+      if (found.empty()) throw Error(input + ": folder holds no .bvh, .glb or .gltf file");
+      std::sort(found.begin(), found.end());
+      files.insert(files.end(), found.begin(), found.end());
+    } else if (fs::exists(input, ec)) {
+      files.push_back(input);
+    } else {
+      throw Error(input + ": no such " + what + " file or folder");
+    }
+  }
+  return files;
+}
+
+// A clip name as part of a file name: letters, digits and -._ kept, the rest '_'.
+std::string file_safe(const std::string& name) {
+  std::string out;
+  for (unsigned char c : name) out += (std::isalnum(c) || c == '-' || c == '.' || c == '_') ? static_cast<char>(c) : '_';
+  if (out.empty() || out == "." || out == "..") out = "clip";
+  return out;
+}
+
+struct Shard {
+  int index = 0, count = 1;
+};
+
+Shard parse_shard(const std::string& text) {
+  Shard s;
+  if (text.empty()) return s;
+  const size_t slash = text.find('/');
+  auto number = [&](const std::string& part) {
+    if (part.empty() || part.size() > 9 || !std::all_of(part.begin(), part.end(), [](unsigned char c) { return std::isdigit(c); }))
+      throw Error("--shard: '" + text + "' is not I/N (0 <= I < N)");
+    return std::stoi(part);
+  };
+  if (slash == std::string::npos) throw Error("--shard: '" + text + "' is not I/N (0 <= I < N)");
+  s.index = number(text.substr(0, slash));
+  s.count = number(text.substr(slash + 1));
+  if (s.count < 1 || s.index >= s.count) throw Error("--shard: '" + text + "' is not I/N (0 <= I < N)");
+  return s;
+}
+
+struct Job {
+  int index = 0;  // k over all shards
+  std::string source, target;
+  std::string output_stem;  // DIR/<source stem>__<target stem>
+};
+
+struct JobResult {
+  bool ok = false;
+  std::string error;
+  std::vector<std::string> outputs;
+  struct ClipInfo {
+    std::string name, output;
+    int frames = 0;
+  };
+  std::vector<ClipInfo> clips;
+  double ms = 0.0;
+};
+
+// Targets are read once and shared by every job that needs them (read-only after loading).
+class TargetCache {
+ public:
+  struct Entry {
+    std::shared_ptr<const Character> character;
+    std::string error;
+  };
+
+  Entry get(const std::string& path) {
+    std::unique_lock lock(mutex_);
+    auto it = entries_.find(path);
+    if (it != entries_.end()) {
+      std::shared_future<Entry> f = it->second;
+      lock.unlock();
+      return f.get();
+    }
+    std::promise<Entry> promise;
+    std::shared_future<Entry> f = promise.get_future().share();
+    entries_.emplace(path, f);
+    lock.unlock();
+    Entry e;
+    try {
+      e.character = std::make_shared<const Character>(io::load_character(path).take());
+    } catch (const std::exception& ex) {
+      e.error = ex.what();
+    }
+    promise.set_value(e);
+    return e;
+  }
+
+ private:
+  std::mutex mutex_;
+  std::map<std::string, std::shared_future<Entry>> entries_;
+};
+
+struct BakeContext {
+  const BakeArgs& args;
+  RetargetSettings settings;
+  TargetCache targets;
+  int clip_threads = 0;
+  std::mutex gltf_write;  // .gltf outputs of one target share image file names in DIR
+};
+
+void run_job(BakeContext& ctx, const Job& job, JobResult& r) {
+  const BakeArgs& a = ctx.args;
+  const Character source = io::load_character(job.source).take();
+  const TargetCache::Entry entry = ctx.targets.get(job.target);
+  if (!entry.character) throw Error(entry.error);
+  const Character& target = *entry.character;
+  if (source.clips.empty()) throw Error(job.source + ": has no clips to retarget");
+
+  std::shared_ptr<Character> source_reference, target_reference;
+  const Rig s = a.source_rig.build(source, source_reference);
+  const Rig t = a.target_rig.build(target, target_reference);
+  for (const std::string& name : io::settings_chains_unknown_to(ctx.settings, t))
+    throw Error(a.settings + ": settings name unknown target chain '" + name + "' (target " + job.target + ")");
+  const ChainMapping mapping = match_chains(s, t);
+
+  const bool bvh = a.format == "bvh";
+  std::vector<Clip> baked;
+  std::set<std::string> used_names;
+  try {
+    for (const Clip& clip : source.clips) {
+      RetargetPlan plan;
+      try {
+        plan = compile_plan(s, t, mapping, ctx.settings, &clip);
+      } catch (const Error& e) {
+        throw Error(job.source + " -> " + job.target + ": clip '" + clip.name + "': " + e.what());
+      }
+      const DenseClip frames = ctx.settings.fps > 0.0f ? sample_dense_at_rate(source.skeleton, clip, ctx.settings.fps)
+                                                       : sample_dense(source.skeleton, clip);
+      const DenseClip result = retarget_clip(plan, ctx.settings, frames, ctx.clip_threads);
+      if (bvh) {
+        std::string name = file_safe(clip.name);
+        for (int k = 2; !used_names.insert(name).second; ++k) name = file_safe(clip.name) + "_" + std::to_string(k);
+        const std::string out = job.output_stem + "__" + name + ".bvh";
+        io::write_bvh(target.skeleton, result, out).take();
+        r.outputs.push_back(out);
+        r.clips.push_back({clip.name, out, frames.frames});
+      } else {
+        baked.push_back(clip_from_dense(target.skeleton, clip.name, result));
+        r.clips.push_back({clip.name, "", frames.frames});
+      }
+    }
+    if (!bvh) {
+      const std::string out = job.output_stem + "." + a.format;
+      std::unique_lock lock(ctx.gltf_write, std::defer_lock);
+      if (a.format == "gltf") lock.lock();
+      io::write_gltf(target, baked, out).take();
+      r.outputs.push_back(out);
+      for (auto& c : r.clips) c.output = out;
+    }
+  } catch (...) {
+    // A failed job leaves none of its files behind.
+    std::error_code ec;
+    for (const std::string& out : r.outputs) fs::remove(out, ec);
+    r.outputs.clear();
+    throw;
+  }
+}
+
+// Progress: one updating line on a terminal, plain lines otherwise.
+class Progress {
+ public:
+  explicit Progress(int total) : total_(total), tty_(::isatty(STDOUT_FILENO) != 0) {}
+
+  void done(const Job& job, const JobResult& r) {
+    std::lock_guard lock(mutex_);
+    ++finished_;
+    const std::string what = "[" + std::to_string(finished_) + "/" + std::to_string(total_) + "] " +
+                             fs::path(job.source).filename().string() + " -> " + fs::path(job.target).filename().string();
+    if (tty_) {
+      std::printf("\r\033[K");
+      if (!r.ok) {
+        std::fflush(stdout);
+        std::fprintf(stderr, "%s: failed: %s\n", what.c_str(), r.error.c_str());
+      }
+      std::printf("%s", what.c_str());
+    } else if (r.ok) {
+      int frames = 0;
+      for (const auto& c : r.clips) frames += c.frames;
+      std::printf("%s: ok, %zu clip%s, %d frames, %.0f ms -> %s\n", what.c_str(), r.clips.size(),
+                  r.clips.size() == 1 ? "" : "s", frames, r.ms, r.outputs.empty() ? "" : r.outputs.front().c_str());
+    } else {
+      std::printf("%s: FAILED\n", what.c_str());
+      std::fflush(stdout);
+      std::fprintf(stderr, "chainshift: job %d failed: %s\n", job.index, r.error.c_str());
+    }
+    std::fflush(stdout);
+  }
+
+  void finish() {
+    if (tty_ && finished_ > 0) std::printf("\n");
+  }
+
+ private:
+  std::mutex mutex_;
+  int total_ = 0, finished_ = 0;
+  bool tty_ = false;
+};
+
+void run_bake(const BakeArgs& a) {
+  const auto start = std::chrono::steady_clock::now();
+  const Shard shard = parse_shard(a.shard);
+  if (a.format != "glb" && a.format != "gltf" && a.format != "bvh")
+    throw Error("--format: '" + a.format + "' is not one of glb, gltf, bvh");
+  BakeContext ctx{a, a.settings.empty() ? RetargetSettings{} : io::read_settings(a.settings).take(), {}, 0, {}};
+  if (a.fps >= 0.0f) ctx.settings.fps = a.fps;
+
+  const std::vector<std::string> sources = expand(a.sources, "source");
+  const std::vector<std::string> targets = expand(a.targets, "target");
+  {
+    std::error_code ec;
+    fs::create_directories(a.out_dir, ec);
+    if (!fs::is_directory(a.out_dir, ec)) throw Error(a.out_dir + ": cannot create the output folder");
+  }
+  if (!a.report.empty()) {
+    const fs::path report(a.report);
+    const fs::path folder = report.has_parent_path() ? report.parent_path() : fs::path(".");
+    std::error_code ec;
+    if (!fs::is_directory(folder, ec)) throw Error(a.report + ": report folder '" + folder.string() + "' does not exist");
+  }
+
+  // Job k = source_index * targets + target_index, over all shards, so every shard numbers alike.
+  std::vector<Job> all;
+  std::map<std::string, int> by_output;
+  for (const std::string& src : sources)
+    for (const std::string& tgt : targets) {
+      Job job;
+      job.index = static_cast<int>(all.size());
+      job.source = src;
+      job.target = tgt;
+      job.output_stem = (fs::path(a.out_dir) / (fs::path(src).stem().string() + "__" + fs::path(tgt).stem().string())).string();
+      const auto [it, fresh] = by_output.emplace(lower(job.output_stem), job.index);
+      if (!fresh)
+        throw Error("jobs " + std::to_string(it->second) + " and " + std::to_string(job.index) + " would both write " +
+                    job.output_stem + "*: give the sources or targets distinct file names");
+      all.push_back(job);
+    }
+  std::vector<Job> mine;
+  for (const Job& job : all)
+    if (job.index % shard.count == shard.index) mine.push_back(job);
+
+  int workers = a.jobs > 0 ? a.jobs : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  workers = std::max(1, std::min(workers, static_cast<int>(mine.size())));
+  ctx.clip_threads = workers > 1 ? 1 : 0;  // parallel jobs: one thread per job; a single job: all cores
+
+  std::vector<JobResult> results(mine.size());
+  Progress progress(static_cast<int>(mine.size()));
+  std::atomic<size_t> next{0};
+  auto worker = [&] {
+    for (size_t i = next++; i < mine.size(); i = next++) {
+      const auto job_start = std::chrono::steady_clock::now();
+      JobResult& r = results[i];
+      try {
+        run_job(ctx, mine[i], r);
+        r.ok = true;
+      } catch (const std::exception& e) {
+        r.ok = false;
+        r.error = e.what();
+        r.clips.clear();
+      }
+      r.ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - job_start).count();
+      progress.done(mine[i], r);
+    }
+  };
+  if (workers == 1) {
+    worker();
+  } else {
+    std::vector<std::thread> pool;
+    for (int w = 0; w < workers; ++w) pool.emplace_back(worker);
+    for (auto& th : pool) th.join();
+  }
+  progress.finish();
+
+  int succeeded = 0, failed = 0;
+  for (const JobResult& r : results) (r.ok ? succeeded : failed) += 1;
+  const double total_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
+  std::printf("bake: %d succeeded, %d failed", succeeded, failed);
+  if (shard.count > 1) std::printf(" (shard %d/%d: %zu of %zu jobs)", shard.index, shard.count, mine.size(), all.size());
+  std::printf(", %.0f ms\n", total_ms);
+  std::fflush(stdout);
+
+  if (!a.report.empty()) {
+    nlohmann::json j;
+    j["jobs"] = nlohmann::json::array();
+    for (size_t i = 0; i < mine.size(); ++i) {
+      const JobResult& r = results[i];
+      nlohmann::json job = {{"index", mine[i].index}, {"source", mine[i].source}, {"target", mine[i].target}};
+      job["output"] = r.outputs.empty() ? nlohmann::json(nullptr) : nlohmann::json(r.outputs.front());
+      if (r.outputs.size() > 1) job["outputs"] = r.outputs;
+      job["clips"] = nlohmann::json::array();
+      for (const auto& c : r.clips) job["clips"].push_back({{"name", c.name}, {"frames", c.frames}, {"output", c.output}});
+      job["ok"] = r.ok;
+      if (!r.ok) job["error"] = r.error;
+      job["ms"] = r.ms;
+      j["jobs"].push_back(job);
+    }
+    j["succeeded"] = succeeded;
+    j["failed"] = failed;
+    j["shard"] = {{"index", shard.index}, {"count", shard.count}};
+    j["total_jobs"] = all.size();
+    j["format"] = a.format;
+    io::write_file_atomically(a.report, j.dump(2) + "\n").take();
+  }
+  if (failed > 0) throw CLI::RuntimeError(1);
+}
+
+}  // namespace
+
+void register_bake(CLI::App& app) {
+  auto a = std::make_shared<BakeArgs>();
+  CLI::App* sub = app.add_subcommand(
+      "bake",
+      "Retarget every clip of every source onto every target, one job per (source, target) pair, in parallel.\n"
+      "Outputs: DIR/<source stem>__<target stem>.<format>; for bvh one file per clip, "
+      "DIR/<source stem>__<target stem>__<clip>.bvh. A failing job is reported and the others go on; the exit "
+      "code is 0 only when every job succeeded.");
+  sub->add_option("--source", a->sources, "Source files or folders (a folder: its .bvh/.glb/.gltf files, sorted, not recursive)")
+      ->required();
+  sub->add_option("--target", a->targets, "Target files or folders")->required();
+  sub->add_option("--out", a->out_dir, "Output folder (created if missing)")->required();
+  sub->add_option("--jobs", a->jobs, "Worker threads (default: all cores)")->check(CLI::PositiveNumber);
+  sub->add_option("--shard", a->shard,
+                  "I/N: run only this shard of the jobs (0 <= I < N). Jobs are numbered k = source_index * "
+                  "target_count + target_index, over the expanded lists in the order given; job k belongs to shard "
+                  "k % N");
+  sub->add_option("--json", a->report,
+                  "Write a JSON report here (atomically): {jobs:[{index, source, target, output, clips:[{name, "
+                  "frames}], ok, error, ms}], succeeded, failed, shard:{index, count}}");
+  sub->add_option("--settings", a->settings, "Settings JSON (as for retarget)");
+  sub->add_option("--fps", a->fps, "Output rate (overrides the settings; 0: the source clip's own frame times)")
+      ->check(CLI::NonNegativeNumber);
+  sub->add_option("--format", a->format, "Output format: glb (default), gltf or bvh");
+  a->source_rig.add_to(sub, "-source", "source");
+  a->target_rig.add_to(sub, "-target", "target");
+  sub->callback([a] { run_bake(*a); });
+}
+
+}  // namespace chainshift::cli

@@ -1,0 +1,201 @@
+// chainshift retarget SOURCE TARGET -o OUT [--clip NAME | --all-clips] [--mapping F] [--settings F]
+//                    [--fps N] [--threads N] [--weights ...] [--json] [rig options]
+//
+// Loads both characters, matches their chains (or reads a mapping file and uses it as is),
+// retargets the selected source clips onto the target (METHOD §4-§6) and writes the result: a
+// glTF keeps the target's own asset and gains one animation per retargeted clip, named after the
+// source clip; a BVH holds the target skeleton and one clip. Nothing is written unless every clip
+// succeeded, and the writers replace OUT atomically, so a failure leaves no output behind.
+#include <algorithm>
+#include <cctype>
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <iostream>
+#include <memory>
+#include <set>
+
+#include <nlohmann/json.hpp>
+
+#include "chainshift/io.h"
+#include "chainshift/retarget.h"
+#include "commands.h"
+#include "rig_options.h"
+
+namespace chainshift::cli {
+
+namespace {
+
+struct RetargetArgs {
+  std::string source, target, output, clip, mapping, settings, weights;
+  bool all_clips = false;
+  bool json = false;
+  float fps = -1.0f;  // < 0: not given
+  int threads = 0;
+  RigArgs source_rig, target_rig;
+};
+
+enum class OutputKind { kGltf, kBvh };
+
+OutputKind output_kind(const std::string& path) {
+  std::string ext = std::filesystem::path(path).extension().string();
+  std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+  if (ext == ".glb" || ext == ".gltf") return OutputKind::kGltf;
+  if (ext == ".bvh") return OutputKind::kBvh;
+  throw Error(path + ": output must end in .glb, .gltf or .bvh");
+}
+
+struct ClipResult {
+  std::string name;
+  int frames = 0;
+  double ms = 0.0;
+};
+
+void run_retarget(const RetargetArgs& a) {
+  const OutputKind kind = output_kind(a.output);
+  {
+    const std::filesystem::path out(a.output);
+    const std::filesystem::path folder = out.has_parent_path() ? out.parent_path() : std::filesystem::path(".");
+    std::error_code ec;
+    if (!std::filesystem::is_directory(folder, ec))
+      throw Error(a.output + ": output folder '" + folder.string() + "' does not exist");
+  }
+  RetargetSettings settings = a.settings.empty() ? RetargetSettings{} : io::read_settings(a.settings).take();
+  if (a.fps >= 0.0f) settings.fps = a.fps;
+
+  const Character source = io::load_character(a.source).take();
+  const Character target = io::load_character(a.target).take();
+  std::shared_ptr<Character> source_reference, target_reference;
+  Rig s = a.source_rig.build(source, source_reference);
+  Rig t = a.target_rig.build(target, target_reference);
+  const ChainMapping mapping =
+      a.mapping.empty() ? match_chains(s, t, parse_weights(a.weights)) : io::read_mapping(a.mapping, s, t).take();
+  // Only now are the target's chains final (a mapping file may redefine them).
+  for (const std::string& name : io::settings_chains_unknown_to(settings, t)) {
+    std::string known;
+    for (const Chain& c : t.armature.chains) known += (known.empty() ? "" : ", ") + c.name;
+    throw Error(a.settings + ": settings name unknown target chain '" + name + "' (" + a.target + " has: " + known + ")");
+  }
+
+  // The clips to retarget.
+  if (source.clips.empty()) throw Error(a.source + ": has no clips to retarget");
+  std::vector<const Clip*> clips;
+  if (a.all_clips) {
+    for (const Clip& c : source.clips) clips.push_back(&c);
+  } else {
+    const int c = source.find_clip(a.clip);
+    if (c < 0) {
+      std::string known;
+      for (const Clip& k : source.clips) known += (known.empty() ? "" : ", ") + ("'" + k.name + "'");
+      throw Error(a.source + ": no clip named '" + a.clip + "' (it has " + known + ")");
+    }
+    clips.push_back(&source.clips[c]);
+  }
+  if (kind == OutputKind::kBvh && clips.size() > 1)
+    throw Error(a.output + ": a BVH file holds one clip, but " + std::to_string(clips.size()) +
+                " are selected (use --clip NAME, or a .glb/.gltf output)");
+
+  std::vector<std::string> notes;
+  auto note = [&](const std::string& n) {
+    if (std::find(notes.begin(), notes.end(), n) == notes.end()) notes.push_back(n);
+  };
+  for (const auto& n : source.notes) note(a.source + ": " + n);
+  for (const auto& n : target.notes) note(a.target + ": " + n);
+  int matched = 0;
+  for (const ChainPair& p : mapping.pairs) {
+    if (p.source_chain < 0) continue;
+    ++matched;
+    if (p.confidence < 0 && a.mapping.empty())
+      note("target chain '" + t.armature.chains[p.target_chain].name + "' took source chain '" +
+           s.armature.chains[p.source_chain].name + "', whose best target is another chain (confidence " +
+           std::to_string(p.confidence) + ")");
+  }
+
+  std::vector<Clip> baked;
+  DenseClip bvh_frames;
+  std::vector<ClipResult> results;
+  for (const Clip* clip : clips) {
+    const auto start = std::chrono::steady_clock::now();
+    RetargetPlan plan;
+    try {
+      plan = compile_plan(s, t, mapping, settings, clip);
+    } catch (const Error& e) {
+      throw Error(a.source + " -> " + a.target + ": clip '" + clip->name + "': " + e.what());
+    }
+    for (const auto& n : plan.notes) note(n);
+    const DenseClip frames =
+        settings.fps > 0.0f ? sample_dense_at_rate(source.skeleton, *clip, settings.fps) : sample_dense(source.skeleton, *clip);
+    DenseClip result = retarget_clip(plan, settings, frames, a.threads);
+    if (kind == OutputKind::kGltf) {
+      if (target.find_clip(clip->name) >= 0)
+        note(a.target + " already has a clip named '" + clip->name + "': the output has two of that name");
+      baked.push_back(clip_from_dense(target.skeleton, clip->name, result));
+    } else {
+      bvh_frames = std::move(result);
+    }
+    const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
+    results.push_back({clip->name, frames.frames, ms});
+  }
+
+  if (kind == OutputKind::kGltf)
+    io::write_gltf(target, baked, a.output).take();
+  else
+    io::write_bvh(target.skeleton, bvh_frames, a.output).take();
+
+  if (a.json) {
+    nlohmann::json j;
+    j["source"] = a.source;
+    j["target"] = a.target;
+    j["output"] = a.output;
+    j["mapping"] = nlohmann::json::array();
+    for (const ChainPair& p : mapping.pairs)
+      j["mapping"].push_back({{"target_chain", t.armature.chains[p.target_chain].name},
+                              {"source_chain", p.source_chain >= 0 ? nlohmann::json(s.armature.chains[p.source_chain].name)
+                                                                   : nlohmann::json(nullptr)},
+                              {"score", p.score},
+                              {"confidence", p.confidence}});
+    j["clips"] = nlohmann::json::array();
+    for (const ClipResult& r : results) j["clips"].push_back({{"name", r.name}, {"frames", r.frames}, {"ms", r.ms}});
+    j["notes"] = notes;
+    std::cout << j.dump(2) << "\n";
+    return;
+  }
+
+  std::printf("%s -> %s: %d of %zu target chains matched%s\n", a.source.c_str(), a.target.c_str(), matched,
+              mapping.pairs.size(), a.mapping.empty() ? "" : (" (mapping " + a.mapping + ")").c_str());
+  for (const ChainPair& p : mapping.pairs)
+    std::printf("  %-24s <- %-24s %6.3f %6.3f\n", t.armature.chains[p.target_chain].name.c_str(),
+                p.source_chain >= 0 ? s.armature.chains[p.source_chain].name.c_str() : "-", p.score,
+                p.source_chain >= 0 ? p.confidence : 0.0f);
+  for (const ClipResult& r : results) std::printf("clip %-28s %6d frames %10.1f ms\n", r.name.c_str(), r.frames, r.ms);
+  std::printf("written to %s\n", a.output.c_str());
+  for (const auto& n : notes) std::printf("note: %s\n", n.c_str());
+}
+
+}  // namespace
+
+void register_retarget(CLI::App& app) {
+  auto a = std::make_shared<RetargetArgs>();
+  CLI::App* sub = app.add_subcommand("retarget", "Retarget the source's clips onto the target and write the result");
+  sub->add_option("source", a->source, "Source character or clip file (.bvh, .glb, .gltf)")->required();
+  sub->add_option("target", a->target, "Target character file (.glb, .gltf, .bvh)")->required();
+  sub->add_option("-o,--output", a->output,
+                  "Output file: .glb/.gltf (the target's asset plus one animation per retargeted clip, named after "
+                  "the source clip) or .bvh (the target skeleton, one clip)")
+      ->required();
+  auto* clip = sub->add_option("--clip", a->clip, "Source clip to retarget (default: the first)");
+  auto* all = sub->add_flag("--all-clips", a->all_clips, "Retarget every source clip");
+  clip->excludes(all);
+  sub->add_option("--mapping", a->mapping, "Mapping JSON (from `chainshift match -o`, possibly edited): used as is");
+  sub->add_option("--settings", a->settings, "Settings JSON: IK per chain, root motion, rest alignment, fps");
+  sub->add_option("--fps", a->fps, "Output rate (overrides the settings; 0: the source clip's own frame times)")
+      ->check(CLI::NonNegativeNumber);
+  sub->add_option("--threads", a->threads, "Threads over frames (0: all cores)")->check(CLI::NonNegativeNumber);
+  sub->add_option("--weights", a->weights, "Matching weights root=..,end=..,dir=..,median=..,name=..,min=..");
+  sub->add_flag("--json", a->json, "Print one JSON object: mapping, clips, notes");
+  a->source_rig.add_to(sub, "-source", "source");
+  a->target_rig.add_to(sub, "-target", "target");
+  sub->callback([a] { run_retarget(*a); });
+}
+
+}  // namespace chainshift::cli

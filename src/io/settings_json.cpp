@@ -1,0 +1,170 @@
+// Retarget settings files (JSON): defaults, per-chain overrides, root motion, rest alignment, rate.
+#include <cmath>
+#include <fstream>
+#include <limits>
+#include <sstream>
+#include <utility>
+
+#include <nlohmann/json.hpp>
+
+#include "chainshift/io.h"
+
+namespace chainshift::io {
+
+using nlohmann::json;
+
+namespace {
+
+// Reads one settings document; every message starts with the file name and the key path.
+class SettingsReader {
+ public:
+  explicit SettingsReader(std::string path) : path_(std::move(path)) {}
+
+  RetargetSettings read(const json& doc) const {
+    if (!doc.is_object()) fail("", "the settings must be a JSON object");
+    for (const auto& [key, value] : doc.items())
+      if (key != "defaults" && key != "chains" && key != "root_motion" && key != "rest_alignment" && key != "fps")
+        fail(key, "unknown key (expected defaults, chains, root_motion, rest_alignment or fps)");
+    RetargetSettings s;
+    // Defaults first, whatever their place in the file, so every chain resolves onto them.
+    if (doc.contains("defaults")) s.defaults = chain_settings(doc["defaults"], "defaults", ChainSettings{});
+    if (doc.contains("chains")) {
+      const json& chains = doc["chains"];
+      if (!chains.is_object()) fail("chains", "must be an object of target chain names");
+      for (const auto& [name, value] : chains.items()) {
+        if (name.empty()) fail("chains", "a chain name is empty");
+        s.chains[name] = chain_settings(value, "chains." + name, s.defaults);
+      }
+    }
+    if (doc.contains("root_motion")) s.root = root_motion(doc["root_motion"]);
+    if (doc.contains("rest_alignment")) {
+      const std::string v = string_of(doc["rest_alignment"], "rest_alignment");
+      if (v == "align") s.alignment = RestAlignment::kAlign;
+      else if (v == "none") s.alignment = RestAlignment::kNone;
+      else fail("rest_alignment", "unknown rest alignment '" + v + "' (expected align or none)");
+    }
+    if (doc.contains("fps")) {
+      s.fps = number_of(doc["fps"], "fps");
+      if (s.fps < 0.0f) fail("fps", "must be 0 (the source's own frame times) or positive");
+    }
+    return s;
+  }
+
+ private:
+  [[noreturn]] void fail(const std::string& where, const std::string& what) const {
+    throw Error(path_ + ": " + (where.empty() ? "" : where + ": ") + what);
+  }
+
+  std::string string_of(const json& v, const std::string& where) const {
+    if (!v.is_string()) fail(where, "must be a string, not " + std::string(v.type_name()));
+    return v.get<std::string>();
+  }
+
+  float number_of(const json& v, const std::string& where) const {
+    if (!v.is_number()) fail(where, "must be a number, not " + std::string(v.type_name()));
+    const double d = v.get<double>();
+    if (!std::isfinite(d) || std::abs(d) > std::numeric_limits<float>::max()) fail(where, "must be a finite number");
+    return static_cast<float>(d);
+  }
+
+  ChainSettings chain_settings(const json& o, const std::string& where, ChainSettings c) const {
+    if (!o.is_object()) fail(where, "must be an object");
+    for (const auto& [key, value] : o.items()) {
+      const std::string at = where + "." + key;
+      if (key == "ik") {
+        const std::string v = string_of(value, at);
+        if (v == "auto") c.ik = IkMode::kAuto;
+        else if (v == "on") c.ik = IkMode::kOn;
+        else if (v == "off") c.ik = IkMode::kOff;
+        else fail(at, "unknown ik mode '" + v + "' (expected auto, on or off)");
+      } else if (key == "solver") {
+        const std::string v = string_of(value, at);
+        if (v == "fabrik") c.solver = Solver::kFabrik;
+        else if (v == "ccd") c.solver = Solver::kCcd;
+        else if (v == "jacobian") c.solver = Solver::kJacobian;
+        else fail(at, "unknown solver '" + v + "' (expected fabrik, ccd or jacobian)");
+      } else if (key == "iterations") {
+        if (!value.is_number_integer()) fail(at, "must be an integer, not " + std::string(value.type_name()));
+        const auto n = value.get<long long>();
+        if (n <= 0 || n > 1000000) fail(at, "must be between 1 and 1000000, not " + std::to_string(n));
+        c.iterations = static_cast<int>(n);
+      } else if (key == "tolerance") {
+        c.tolerance = number_of(value, at);
+        if (c.tolerance <= 0.0f) fail(at, "must be positive (a fraction of the chain length)");
+      } else if (key == "d") {
+        c.d = number_of(value, at);
+      } else if (key == "anchor") {
+        const std::string v = string_of(value, at);
+        if (v == "auto") c.anchor = Anchor::kAuto;
+        else if (v == "relative") c.anchor = Anchor::kRelative;
+        else if (v == "world") c.anchor = Anchor::kWorld;
+        else if (v == "floor") c.anchor = Anchor::kFloor;
+        else fail(at, "unknown anchor '" + v + "' (expected auto, relative, world or floor)");
+      } else {
+        fail(at, "unknown key (expected ik, solver, iterations, tolerance, d or anchor)");
+      }
+    }
+    return c;
+  }
+
+  RootMotionSettings root_motion(const json& o) const {
+    if (!o.is_object()) fail("root_motion", "must be an object");
+    RootMotionSettings r;
+    for (const auto& [key, value] : o.items()) {
+      const std::string at = "root_motion." + key;
+      if (key == "floor") {
+        const std::string v = string_of(value, at);
+        if (v == "auto") r.floor = FloorMode::kAuto;
+        else if (v == "world") r.floor = FloorMode::kWorld;
+        else if (v == "clip") r.floor = FloorMode::kClip;
+        else fail(at, "unknown floor mode '" + v + "' (expected auto, world or clip)");
+      } else if (key == "horizontal_scale" || key == "vertical_scale") {
+        const float v = number_of(value, at);
+        if (v < 0.0f) fail(at, "must not be negative");
+        (key == "horizontal_scale" ? r.horizontal_scale : r.vertical_scale) = v;
+      } else if (key == "in_place") {
+        if (!value.is_boolean()) fail(at, "must be true or false, not " + std::string(value.type_name()));
+        r.in_place = value.get<bool>();
+      } else {
+        fail(at, "unknown key (expected floor, horizontal_scale, vertical_scale or in_place)");
+      }
+    }
+    return r;
+  }
+
+  std::string path_;
+};
+
+}  // namespace
+
+Result<RetargetSettings> parse_settings(const std::string& path, const std::string& text) {
+  json doc;
+  try {
+    doc = json::parse(text);
+  } catch (const json::exception& e) {
+    return Error(path + ": not valid JSON: " + e.what());
+  }
+  try {
+    return SettingsReader(path).read(doc);
+  } catch (const Error& e) {
+    return e;
+  }
+}
+
+Result<RetargetSettings> read_settings(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) return Error(path + ": cannot open settings file");
+  std::stringstream ss;
+  ss << in.rdbuf();
+  if (in.bad()) return Error(path + ": cannot read settings file");
+  return parse_settings(path, ss.str());
+}
+
+std::vector<std::string> settings_chains_unknown_to(const RetargetSettings& settings, const Rig& target) {
+  std::vector<std::string> unknown;
+  for (const auto& [name, chain] : settings.chains)
+    if (target.armature.find_chain(name) < 0) unknown.push_back(name);
+  return unknown;
+}
+
+}  // namespace chainshift::io
