@@ -79,3 +79,9 @@ endif()
 # Studies and benchmarks: small programs that print their figures.
 add_executable(pairing_study bench/pairing_study.cpp)
 target_link_libraries(pairing_study PRIVATE chainshift_io nlohmann_json::nlohmann_json chainshift_warnings)
+
+# The Vulkan compute backend.
+include(cmake/gpu.cmake)
+
+# Throughput benchmarks.
+include(cmake/bench.cmake)
