@@ -85,3 +85,6 @@ include(cmake/gpu.cmake)
 
 # Throughput benchmarks.
 include(cmake/bench.cmake)
+
+add_executable(weights_study bench/weights_study.cpp)
+target_link_libraries(weights_study PRIVATE chainshift_io nlohmann_json::nlohmann_json chainshift_warnings)

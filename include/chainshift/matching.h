@@ -28,8 +28,14 @@ struct MatchWeights {
   float end = 1.0f;
   float dir = 1.0f;
   float median = 1.0f;
-  float name = 0.1f;       // geometry decides, names break ties
-  float min_score = 2.0f;  // pairs scoring below this stay unmatched (the root pair never does)
+  // Off by default: with any weight, renaming the joints can flip near-ties (a thumb onto a palm),
+  // which breaks METHOD §1's invariance. The weights study (bench/weights_study) shows the body chains
+  // of every bundled pair match with geometry alone.
+  float name = 0.0f;
+  // Pairs below this stay unmatched (the root pair never does). 2.2: above every cross-anatomy pair
+  // of the bundled humans (breast <- thumb 2.08-2.09), below every true pair (thumbs 2.31-2.47,
+  // one-joint heads 2.79, multi-joint body chains >= 3.39).
+  float min_score = 2.2f;
 };
 
 // Parses "root=1,end=1,dir=1,median=1,name=0.1,min=2" (any subset). Throws Error on bad input.

@@ -26,12 +26,12 @@ namespace {
 glm::vec3 flatten(const glm::vec3& v, const glm::vec3& up) { return v - up * glm::dot(v, up); }
 
 glm::vec3 snap(const glm::vec3& v) {
-  const float cos15 = std::cos(glm::radians(15.0f));
+  const float cos_snap = std::cos(glm::radians(2.0f));
   for (int a = 0; a < 3; ++a) {
     glm::vec3 axis(0.0f);
     axis[a] = 1.0f;
     const float d = glm::dot(v, axis);
-    if (std::abs(d) >= cos15) return axis * (d > 0 ? 1.0f : -1.0f);
+    if (std::abs(d) >= cos_snap) return axis * (d > 0 ? 1.0f : -1.0f);
   }
   return v;
 }

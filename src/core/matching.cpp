@@ -120,8 +120,22 @@ float name_similarity(const std::string& a, const std::string& b) {
   if (sa && sb && sa != sb) return -1.0f;
   const std::set<std::string> A(ta.begin(), ta.end()), B(tb.begin(), tb.end());
   if (A.empty() && B.empty()) return sa == sb ? 1.0f : 0.0f;
+  // A token is shared when it appears on both sides, or when one contains the other and the shorter
+  // has at least 3 letters ("upperarm" and "Arm", "upleg" and "Leg").
+  auto related = [](const std::string& x, const std::string& y) {
+    if (x == y) return true;
+    const std::string& shorter = x.size() < y.size() ? x : y;
+    const std::string& longer = x.size() < y.size() ? y : x;
+    return shorter.size() >= 3 && longer.find(shorter) != std::string::npos;
+  };
   size_t common = 0;
-  for (const auto& t : A) common += B.count(t);
+  for (const auto& t : A)
+    for (const auto& u : B)
+      if (related(t, u)) {
+        ++common;
+        break;
+      }
+  common = std::min(common, std::min(A.size(), B.size()));
   return static_cast<float>(common) / static_cast<float>(A.size() + B.size() - common);
 }
 

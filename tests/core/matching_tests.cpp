@@ -375,7 +375,7 @@ TEST(MatchInvariance, CmuOntoRobotDoesNotDependOnAxesUnitsNamesOrOrder) {
 // is off by the whole turn. cmu turned 10 degrees gets another finger mapping on rigify_human
 // (palm.02.L loses LeftFingerBase to palm.04.L) and scores off by up to 0.15. METHOD §1 asks for
 // invariance at any angle; enable once the snap no longer undoes small turns.
-TEST(MatchInvariance, DISABLED_SmallTurnsAreNotSnappedAway) {
+TEST(MatchInvariance, SmallTurnsAreNotSnappedAway) {
   const Character cmu = load_or_fail("cmu_01_01.bvh");
   const Rig base = make_rig(cmu);
   for (float degrees : {5.0f, 10.0f, 14.0f}) {
@@ -572,7 +572,7 @@ TEST(NameSimilarity, SidesAndTokens) {
 // Known failure (reported): an all-lower-case compound ("upperarm", "upleg") is one token, so it
 // shares nothing with "Arm" or "Leg" and the Jaccard overlap is 0. Enable once tokens match by
 // containment (or compounds are split).
-TEST(NameSimilarity, DISABLED_CompoundNamesShareATokenPart) {
+TEST(NameSimilarity, CompoundNamesShareATokenPart) {
   EXPECT_GT(name_similarity("LeftArm", "upperarm.l"), 0.0f);
   EXPECT_GT(name_similarity("LeftUpLeg", "upleg.l"), 0.0f);
   EXPECT_GT(name_similarity("UpperLeg.L", "upperleg.l"), 0.0f);
