@@ -158,7 +158,9 @@ ChainMapping match_chains(const Rig& source, const Rig& target, const MatchWeigh
   // than leaving both chains unmatched, so two weak pairs cannot outvote one strong pair (a thumb
   // taking the spine so that the spine can take a one-joint pelvis bone).
   std::vector<double> excess(score.size());
-  for (size_t k = 0; k < score.size(); ++k) excess[k] = std::max(0.0, score[k] - w.min_score);
+  // Rounded to 1e-4 so that near-ties (a hand's fingers against one source finger chain) are exact
+  // ties, broken by index, and float noise from a turned or rescaled source cannot flip them.
+  for (size_t k = 0; k < score.size(); ++k) excess[k] = std::round(std::max(0.0, score[k] - w.min_score) * 1e4) / 1e4;
   const Assignment a = solve_assignment_max_with_forced(excess, nt, ns, {{0, 0}});
   ChainMapping m;
   m.pairs.resize(nt);

@@ -160,10 +160,11 @@ JointPairing pair_joints(const Rig& source, int source_chain, const Rig& target,
 namespace {
 
 // Rest bone direction of a joint (world): to the next node of its chain; at the chain's end, to
-// whichever of the mean of its children or one child bone is closest to `prefer`; for a leaf or a
-// zero-length bone, along the incoming bone.
+// whichever of the mean of its children or one child bone is closest to `prefer_canonical` (a
+// direction in the canonical frame, so rigs in different axes compare); for a leaf or a zero-length
+// bone, along the incoming bone.
 glm::vec3 rest_direction(const Rig& r, const std::vector<std::vector<int>>& nodes, size_t node, int joint,
-                         const glm::vec3* prefer_world) {
+                         const glm::vec3* prefer_canonical) {
   const Skeleton& s = *r.skeleton;
   const glm::vec3 pj = world_pos(s, joint);
   const float eps = 1e-6f * r.frame.height;
@@ -184,8 +185,8 @@ glm::vec3 rest_direction(const Rig& r, const std::vector<std::vector<int>>& node
     float best_cos = -2.0f;
     for (const glm::vec3& o : options) {
       if (glm::length(o) <= eps) continue;
-      const float c = prefer_world && glm::length(*prefer_world) > 0.0f
-                          ? glm::dot(glm::normalize(o), glm::normalize(*prefer_world))
+      const float c = prefer_canonical && glm::length(*prefer_canonical) > 0.0f
+                          ? glm::dot(glm::normalize(r.frame.direction(o)), glm::normalize(*prefer_canonical))
                           : 0.0f;
       if (c > best_cos) best_cos = c, best = o;
     }
@@ -286,7 +287,8 @@ RetargetPlan compile_plan(const Rig& source, const Rig& target, const ChainMappi
           plan.chord_to[j] = chord;
           plan.chord_rest[j] = world_pos(ss, chord) - world_pos(ss, d);
         }
-        const glm::vec3 target_dir = rest_direction(target, jp.target_nodes, i, j, &source_dir);
+        const glm::vec3 source_dir_canonical = source.frame.direction(source_dir);
+        const glm::vec3 target_dir = rest_direction(target, jp.target_nodes, i, j, &source_dir_canonical);
         const glm::quat A = glm::length(target_dir) > 0.0f && glm::length(source_dir) > 0.0f ? align(target_dir, source_dir)
                                                                                               : glm::quat(1, 0, 0, 0);
         plan.post[j] = glm::normalize(Minv * A * rotation_of(ts.bind_world[j]));
