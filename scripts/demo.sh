@@ -4,4 +4,6 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/setup.sh
 bash scripts/build.sh build >/dev/null
-./build/chainshift inspect tests/data/RobotExpressive.glb --clip Walking
+mkdir -p out
+./build/chainshift retarget tests/data/cmu_01_01.bvh tests/data/RobotExpressive.glb -o out/cmu_01_01_on_robot.glb
+./build/chainshift inspect out/cmu_01_01_on_robot.glb --clip cmu_01_01
