@@ -1,4 +1,5 @@
-// glTF writer: the original document untouched plus new animations appended to buffer 0.
+// glTF writer: the original document untouched plus new animations appended to buffer 0 (a .glb
+// gets every buffer merged into its one BIN chunk, and its external images embedded).
 #define TINYGLTF_IMPLEMENTATION
 
 
@@ -271,6 +272,10 @@ Status write_gltf(const Character& target, std::span<const Clip> new_clips, cons
       }
       image_files.used.insert(out.filename().string());
     }
+    // tinygltf saves each buffer under its URI as given; the file must carry the decoded name.
+    std::vector<std::pair<std::string, std::string>> saved_as;  // (URI, file name)
+    for (const auto& b : m.buffers)
+      if (!binary && b.uri != decode_uri_name(b.uri)) saved_as.emplace_back(b.uri, decode_uri_name(b.uri));
 
     // Everything is written into a fresh temporary folder beside the output, then moved into place
     // file by file, the main file last. Files it replaces are kept in the temporary folder until
@@ -291,6 +296,10 @@ Status write_gltf(const Character& target, std::span<const Clip> new_clips, cons
     if (!writer.WriteGltfSceneToFile(&m, (temp / out.filename()).string(), /*embedImages=*/false,
                                      /*embedBuffers=*/false, /*prettyPrint=*/!binary, /*writeBinary=*/binary))
       return Error(out_path + ": writing the glTF document failed (disk full?)");
+    for (const auto& [uri, name] : saved_as) {
+      fs::rename(temp / uri, temp / name, ec);
+      if (ec) return Error(out_path + ": cannot name the buffer file '" + name + "': " + ec.message());
+    }
     std::vector<fs::path> produced;
     for (const auto& entry : fs::directory_iterator(temp)) produced.push_back(entry.path().filename());
     std::sort(produced.begin(), produced.end());

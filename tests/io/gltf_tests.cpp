@@ -446,6 +446,65 @@ TEST(GltfWrite, RoundTripThroughGltf) {
   }
 }
 
+void write_bytes(const fs::path& path, const std::string& bytes) {
+  std::ofstream out(path, std::ios::binary | std::ios::trunc);
+  out.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
+}
+
+std::set<std::string> listing(const fs::path& folder) {
+  std::set<std::string> names;
+  for (const auto& entry : fs::directory_iterator(folder)) names.insert(entry.path().filename().string());
+  return names;
+}
+
+TEST(GltfWrite, SecondBufferAndImageNamesThatNeedCare) {
+  // CesiumMan with a second buffer holding a third image, and two image files of the same name
+  // (with a space, %-escaped in the URI) in different folders.
+  TempDir dir;
+  const fs::path in = dir.path / "in", out = dir.path / "out";
+  const std::string jpg = read_bytes(data_path("cesiumman/CesiumMan_img0.jpg"));
+  const std::string other = jpg + "other";
+  fs::create_directories(in / "sub dir");
+  fs::create_directories(in / "other");
+  fs::create_directories(out);
+  fs::copy_file(data_path("cesiumman/CesiumMan_data.bin"), in / "CesiumMan_data.bin");
+  write_bytes(in / "sub dir" / "Cesium Man.jpg", jpg);
+  write_bytes(in / "other" / "Cesium Man.jpg", other);
+  write_bytes(in / "extra.bin", jpg);
+  json doc = json::parse(read_bytes(data_path("cesiumman/CesiumMan.gltf")));
+  doc["images"] = json::array({{{"uri", "sub%20dir/Cesium%20Man.jpg"}},
+                               {{"uri", "other/Cesium%20Man.jpg"}},
+                               {{"bufferView", doc["bufferViews"].size()}, {"mimeType", "image/jpeg"}}});
+  doc["bufferViews"].push_back({{"buffer", 1}, {"byteOffset", 0}, {"byteLength", jpg.size()}});
+  doc["buffers"].push_back({{"uri", "extra.bin"}, {"byteLength", jpg.size()}});
+  write_bytes(in / "CesiumMan.gltf", doc.dump());
+  const Character c = load((in / "CesiumMan.gltf").string());
+  EXPECT_FALSE(has_note(c, "cannot be read"));
+
+  ASSERT_TRUE(io::write_gltf(c, {}, (out / "my model.gltf").string()).ok());
+  EXPECT_EQ(listing(out), (std::set<std::string>{"my model.gltf", "my model.bin", "my model_1.bin", "Cesium Man.jpg",
+                                                 "Cesium Man_1.jpg"}));
+  const json written = json::parse(read_bytes(out / "my model.gltf"));
+  EXPECT_EQ(written["buffers"][0]["uri"], "my%20model.bin");
+  EXPECT_EQ(written["buffers"][1]["uri"], "my%20model_1.bin");
+  EXPECT_EQ(written["images"][0]["uri"], "Cesium%20Man.jpg");
+  EXPECT_EQ(written["images"][1]["uri"], "Cesium%20Man_1.jpg");
+  EXPECT_TRUE(read_bytes(out / "Cesium Man.jpg") == jpg);
+  EXPECT_TRUE(read_bytes(out / "Cesium Man_1.jpg") == other);
+  const Character again = load((out / "my model.gltf").string());
+  EXPECT_FALSE(has_note(again, "cannot be read"));
+  EXPECT_EQ(again.skeleton.names, c.skeleton.names);
+
+  ASSERT_TRUE(io::write_gltf(c, {}, (out / "packed.glb").string()).ok());
+  const RawGltf glb = open_raw((out / "packed.glb").string());
+  EXPECT_EQ(glb.buffers.size(), 1u);
+  ASSERT_EQ(glb.doc["images"].size(), 3u);
+  EXPECT_TRUE(image_bytes(glb, 0) == jpg);
+  EXPECT_TRUE(image_bytes(glb, 1) == other);
+  EXPECT_TRUE(image_bytes(glb, 2) == jpg);
+  EXPECT_EQ(load((out / "packed.glb").string()).skeleton.names, c.skeleton.names);
+}
+
 TEST(GltfWrite, CesiumManTextureIsCopiedBesideTheGltfAndEmbeddedInTheGlb) {
   TempDir dir;
   const Character c = load(data_path("cesiumman/CesiumMan.gltf"));
@@ -459,9 +518,7 @@ TEST(GltfWrite, CesiumManTextureIsCopiedBesideTheGltfAndEmbeddedInTheGlb) {
   EXPECT_TRUE(image_bytes(glb, 0) == jpg);
   EXPECT_EQ(glb.doc["images"][0].value("mimeType", ""), "image/jpeg");
   // Nothing else was left in the folder (no temporary files or folders).
-  std::set<std::string> names;
-  for (const auto& entry : fs::directory_iterator(dir.path)) names.insert(entry.path().filename().string());
-  EXPECT_EQ(names, (std::set<std::string>{"CesiumMan_img0.jpg", "man.bin", "man.glb", "man.gltf"}));
+  EXPECT_EQ(listing(dir.path), (std::set<std::string>{"CesiumMan_img0.jpg", "man.bin", "man.glb", "man.gltf"}));
 }
 
 TEST(GltfWrite, RejectsAnUnknownExtensionAndChannelsOnUnknownJoints) {
