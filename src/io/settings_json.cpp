@@ -122,11 +122,11 @@ class SettingsReader {
         const float v = number_of(value, at);
         if (v < 0.0f) fail(at, "must not be negative");
         (key == "horizontal_scale" ? r.horizontal_scale : r.vertical_scale) = v;
-      } else if (key == "in_place") {
+      } else if (key == "in_place" || key == "foot_contact") {
         if (!value.is_boolean()) fail(at, "must be true or false, not " + std::string(value.type_name()));
-        r.in_place = value.get<bool>();
+        (key == "in_place" ? r.in_place : r.foot_contact) = value.get<bool>();
       } else {
-        fail(at, "unknown key (expected floor, horizontal_scale, vertical_scale or in_place)");
+        fail(at, "unknown key (expected floor, horizontal_scale, vertical_scale, in_place or foot_contact)");
       }
     }
     return r;
