@@ -41,18 +41,26 @@ void straighten(std::span<glm::vec3> p, std::span<const float> lengths, const gl
   for (size_t k = 0; k + 1 < p.size(); ++k) p[k + 1] = p[k] + dir * lengths[k];
 }
 
+// The cases every solver shares: an empty or zero-length chain (nothing to do) and an unreachable
+// goal (a straight chain pointing at it). Returns the iterations used, or -1 when the solver must run.
+int trivial_cases(std::span<glm::vec3> p, std::span<const float> lengths, const glm::vec3& goal, float& reach) {
+  if (lengths.empty()) return 0;
+  reach = total_length(lengths);
+  if (reach <= 0.0f) return 0;
+  if (glm::length(goal - p[0]) >= reach) {
+    straighten(p, lengths, goal);
+    return 1;
+  }
+  return -1;
+}
+
 }  // namespace
 
 int solve_fabrik(std::span<glm::vec3> p, std::span<const float> lengths, const glm::vec3& goal, const IkParams& params) {
   const size_t n = lengths.size();
-  if (n == 0) return 0;
-  const float reach = total_length(lengths);
+  float reach = 0.0f;
+  if (const int done = trivial_cases(p, lengths, goal, reach); done >= 0) return done;
   const glm::vec3 root = p[0];
-  if (reach <= 0.0f) return 0;
-  if (glm::length(goal - root) >= reach) {
-    straighten(p, lengths, goal);
-    return 1;
-  }
   const float tol = params.tolerance * reach;
   int it = 0;
   for (; it < params.iterations; ++it) {
@@ -73,13 +81,8 @@ int solve_fabrik(std::span<glm::vec3> p, std::span<const float> lengths, const g
 
 int solve_ccd(std::span<glm::vec3> p, std::span<const float> lengths, const glm::vec3& goal, const IkParams& params) {
   const size_t n = lengths.size();
-  if (n == 0) return 0;
-  const float reach = total_length(lengths);
-  if (reach <= 0.0f) return 0;
-  if (glm::length(goal - p[0]) >= reach) {
-    straighten(p, lengths, goal);
-    return 1;
-  }
+  float reach = 0.0f;
+  if (const int done = trivial_cases(p, lengths, goal, reach); done >= 0) return done;
   const float tol = params.tolerance * reach;
   int it = 0;
   for (; it < params.iterations; ++it) {
@@ -95,13 +98,8 @@ int solve_ccd(std::span<glm::vec3> p, std::span<const float> lengths, const glm:
 
 int solve_jacobian(std::span<glm::vec3> p, std::span<const float> lengths, const glm::vec3& goal, const IkParams& params) {
   const size_t n = lengths.size();
-  if (n == 0) return 0;
-  const float reach = total_length(lengths);
-  if (reach <= 0.0f) return 0;
-  if (glm::length(goal - p[0]) >= reach) {
-    straighten(p, lengths, goal);
-    return 1;
-  }
+  float reach = 0.0f;
+  if (const int done = trivial_cases(p, lengths, goal, reach); done >= 0) return done;
   const float tol = params.tolerance * reach;
   const float lambda = params.damping * reach;
   const float max_step = 0.25f * reach;
