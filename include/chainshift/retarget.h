@@ -132,6 +132,21 @@ struct RetargetPlan {
   std::vector<Control> controls;
 
   std::vector<std::string> notes;
+
+  // Tables for the CPU evaluation, derived by compile_plan from the fields above (a plan whose
+  // parents, drivers, chords, feet, IK chains or controls are edited afterwards must refill them).
+  // Per target joint: one past the last joint of its subtree. When target_depth_first (every
+  // subtree is contiguous, as the readers store them), a joint's descendants are exactly
+  // [j + 1, target_subtree_end[j]); otherwise the CPU walks the ancestors.
+  std::vector<int> target_subtree_end;
+  bool target_depth_first = false;
+  std::vector<glm::mat4> target_rest_matrix;        // target_rest_local[j].matrix()
+  std::vector<int> source_fk_joints;                // source joints a frame reads, ancestors included, ascending
+  std::vector<int> source_drivers;                  // distinct driver joints, ascending
+  std::vector<std::uint8_t> target_rotation_used;  // 1: a driven child reads this joint's world rotation
+  // 1: a frame may read the joint's world transform (a driven child's parent, a foot, an IK chain
+  // node, a control or its limb, the pelvis, or an ancestor of one); the others' are not computed.
+  std::vector<std::uint8_t> target_world_used;
 };
 
 // Compiles the plan. Throws Error when the mapping does not fit the rigs.

@@ -411,6 +411,62 @@ RetargetPlan compile_plan(const Rig& source, const Rig& target, const ChainMappi
     for (auto it = path.rbegin(); it != path.rend(); ++it) w = w * ts.rest_local[*it].matrix();
     plan.target_pelvis_parent_rest = w;
   }
+
+  // Tables for the CPU evaluation (see RetargetPlan): subtree ranges, rest matrices, the source
+  // joints a frame reads and the target joints whose world rotation a driven child reads.
+  plan.target_subtree_end.resize(nt);
+  plan.target_depth_first = true;
+  for (int j = nt - 1; j >= 0; --j) {
+    int end = j + 1;
+    while (end < nt && plan.target_parents[end] == j) end = plan.target_subtree_end[end];
+    plan.target_subtree_end[j] = end;
+  }
+  for (int j = 0; j < nt; ++j) {
+    // Contiguous when every joint lies inside its parent's range (the ranges nest by construction).
+    const int p = plan.target_parents[j];
+    if (p >= 0 && (j <= p || j >= plan.target_subtree_end[p])) plan.target_depth_first = false;
+  }
+  plan.target_rest_matrix.resize(nt);
+  for (int j = 0; j < nt; ++j) plan.target_rest_matrix[j] = plan.target_rest_local[j].matrix();
+  {
+    const int ns = plan.source_joints;
+    std::vector<std::uint8_t> needed(ns, 0), driver(ns, 0);
+    auto need = [&](int j) {
+      if (j >= 0 && j < ns) needed[j] = 1;
+    };
+    for (int j = 0; j < nt; ++j) {
+      const int d = plan.driver[j];
+      if (d < 0) continue;
+      need(d);
+      driver[d] = 1;
+      need(plan.chord_to[j]);
+      if (plan.same_rig) need(plan.source_parents[d]);
+    }
+    need(plan.source_pelvis);
+    for (int j : plan.source_feet) need(j);
+    for (const auto& c : plan.ik_chains) need(c.source_root), need(c.source_end);
+    for (int j = ns - 1; j >= 0; --j)
+      if (needed[j] && plan.source_parents[j] >= 0) needed[plan.source_parents[j]] = 1;
+    for (int j = 0; j < ns; ++j) {
+      if (needed[j]) plan.source_fk_joints.push_back(j);
+      if (driver[j]) plan.source_drivers.push_back(j);
+    }
+  }
+  plan.target_rotation_used.assign(nt, 0);
+  for (int j = 0; j < nt; ++j)
+    if (plan.driver[j] >= 0 && plan.target_parents[j] >= 0) plan.target_rotation_used[plan.target_parents[j]] = 1;
+  plan.target_world_used = plan.target_rotation_used;
+  {
+    auto use = [&](int j) {
+      if (j >= 0 && j < nt) plan.target_world_used[j] = 1;
+    };
+    use(plan.target_pelvis);
+    for (int j : plan.target_feet) use(j);
+    for (int j : plan.ik_joints) use(j);
+    for (const auto& c : plan.controls) use(c.joint), use(c.limb);
+    for (int j = nt - 1; j >= 0; --j)
+      if (plan.target_world_used[j] && plan.target_parents[j] >= 0) plan.target_world_used[plan.target_parents[j]] = 1;
+  }
   return plan;
 }
 
