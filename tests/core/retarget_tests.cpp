@@ -13,29 +13,15 @@
 #include "chainshift/io.h"
 #include "chainshift/metrics.h"
 #include "chainshift/retarget.h"
+#include "../loaded_rig.h"
 
 namespace chainshift {
 namespace {
 
 using testing::data_path;
 
-struct Loaded {
-  Character character;
-  Character reference;  // the skinned file of the same rig, when the character has no meshes
-  Rig rig;
-};
-
-std::unique_ptr<Loaded> load(const std::string& file, const std::string& reference = "") {
-  auto l = std::make_unique<Loaded>();
-  l->character = io::load_character(data_path(file)).take();
-  ArmatureOptions ao;
-  if (!reference.empty()) {
-    l->reference = io::load_character(data_path(reference)).take();
-    ao.reference = &l->reference.skeleton;
-  }
-  l->rig = make_rig(l->character, ao);
-  return l;
-}
+using testing::load;
+using testing::Loaded;
 
 // ---- METHOD §7.3: identity ----
 

@@ -1,0 +1,413 @@
+// The per-frame routine of METHOD §6 (src/core/retarget.cpp, retarget_frame) for one (job, frame)
+// per invocation: source FK, root transfer, imitation with target FK, foot contact, chain-goal
+// scaling, FABRIK with minimal-swing rotation recovery, control joints, target local T/R/S.
+//
+// Every operation mirrors the CPU reference in the same order and float32 precision: quaternion
+// extraction is glm::quat_cast's branch order, products are parenthesised as in the C++ code.
+// Quaternions are vec4(x, y, z, w). Buffer layouts are written by src/gpu/retargeter.cpp
+// (PlanWriter); all reads are whole vec4 / ivec4 values (lavapipe scalarises per-lane loads).
+#version 450
+
+layout(local_size_x = 64) in;
+
+// Plan tables of every plan, concatenated. A plan is addressed by its header in plan_i.
+layout(std430, set = 0, binding = 0) readonly buffer PlanF { vec4 plan_f[]; };
+layout(std430, set = 0, binding = 1) readonly buffer PlanI { ivec4 plan_i[]; };
+// Two ivec4 per job: (plan header, source transform base, output transform base, first invocation),
+// (frame count, source ancestor base, 0, 0).
+layout(std430, set = 0, binding = 2) readonly buffer Jobs { ivec4 jobs[]; };
+// Source local T, R, S per joint per frame: three vec4 each.
+layout(std430, set = 0, binding = 3) readonly buffer SourceLocal { vec4 source_local[]; };
+layout(std430, set = 0, binding = 4) readonly buffer SourceAncestor { mat4 source_ancestor[]; };
+// Target local T, R, S per joint per frame: three vec4 each.
+layout(std430, set = 0, binding = 5) buffer TargetLocal { vec4 out_local[]; };
+// Per-invocation world matrices: source joints, then target joints.
+layout(std430, set = 0, binding = 6) buffer Scratch { mat4 scratch[]; };
+
+layout(push_constant) uniform Push {
+  int job_count;
+  int first_invocation;    // of this pass
+  int invocation_count;    // in this pass
+  int scratch_stride;      // mat4 per invocation
+} pc;
+
+const int kMaxChainNodes = 32;  // must equal kMaxChainNodes in src/gpu/retargeter.cpp
+
+// ---- quaternion and matrix helpers (glm semantics) ----
+
+vec4 qmul(vec4 p, vec4 q) {
+  return vec4(p.w * q.x + p.x * q.w + p.y * q.z - p.z * q.y,
+              p.w * q.y + p.y * q.w + p.z * q.x - p.x * q.z,
+              p.w * q.z + p.z * q.w + p.x * q.y - p.y * q.x,
+              p.w * q.w - p.x * q.x - p.y * q.y - p.z * q.z);
+}
+
+vec3 qrot(vec4 q, vec3 v) {
+  const vec3 u = q.xyz;
+  const vec3 uv = cross(u, v);
+  const vec3 uuv = cross(u, uv);
+  return v + ((uv * q.w) + uuv) * 2.0;
+}
+
+vec4 qinv(vec4 q) {
+  const float d = dot(q, q);
+  return vec4(-q.xyz, q.w) / d;
+}
+
+vec4 qnormalize(vec4 q) {
+  const float len = sqrt(dot(q, q));
+  if (len <= 0.0) return vec4(0, 0, 0, 1);
+  const float inv = 1.0 / len;
+  return q * inv;
+}
+
+mat3 mat3_of(vec4 q) {
+  const float qxx = q.x * q.x, qyy = q.y * q.y, qzz = q.z * q.z;
+  const float qxz = q.x * q.z, qxy = q.x * q.y, qyz = q.y * q.z;
+  const float qwx = q.w * q.x, qwy = q.w * q.y, qwz = q.w * q.z;
+  return mat3(1.0 - 2.0 * (qyy + qzz), 2.0 * (qxy + qwz), 2.0 * (qxz - qwy),
+              2.0 * (qxy - qwz), 1.0 - 2.0 * (qxx + qzz), 2.0 * (qyz + qwx),
+              2.0 * (qxz + qwy), 2.0 * (qyz - qwx), 1.0 - 2.0 * (qxx + qyy));
+}
+
+// Transform::matrix(): T * R * S with the rotation normalised.
+mat4 trs_matrix(vec3 t, vec4 r, vec3 s) {
+  const mat3 m = mat3_of(qnormalize(r));
+  return mat4(vec4(m[0] * s.x, 0.0), vec4(m[1] * s.y, 0.0), vec4(m[2] * s.z, 0.0), vec4(t, 1.0));
+}
+
+// glm::quat_cast(mat3).
+vec4 quat_cast(mat3 m) {
+  const float fx = m[0][0] - m[1][1] - m[2][2];
+  const float fy = m[1][1] - m[0][0] - m[2][2];
+  const float fz = m[2][2] - m[0][0] - m[1][1];
+  const float fw = m[0][0] + m[1][1] + m[2][2];
+  int index = 0;
+  float biggest = fw;
+  if (fx > biggest) { biggest = fx; index = 1; }
+  if (fy > biggest) { biggest = fy; index = 2; }
+  if (fz > biggest) { biggest = fz; index = 3; }
+  const float value = sqrt(biggest + 1.0) * 0.5;
+  const float mult = 0.25 / value;
+  if (index == 0) return vec4((m[1][2] - m[2][1]) * mult, (m[2][0] - m[0][2]) * mult, (m[0][1] - m[1][0]) * mult, value);
+  if (index == 1) return vec4(value, (m[0][1] + m[1][0]) * mult, (m[2][0] + m[0][2]) * mult, (m[1][2] - m[2][1]) * mult);
+  if (index == 2) return vec4((m[0][1] + m[1][0]) * mult, value, (m[1][2] + m[2][1]) * mult, (m[2][0] - m[0][2]) * mult);
+  return vec4((m[2][0] + m[0][2]) * mult, (m[1][2] + m[2][1]) * mult, value, (m[0][1] - m[1][0]) * mult);
+}
+
+// rot() of retarget.cpp: the rotation of an affine matrix with scale removed.
+vec4 rot_of(mat4 m) {
+  mat3 r = mat3(m);
+  r[0] = normalize(r[0]);
+  r[1] = normalize(r[1]);
+  r[2] = normalize(r[2]);
+  return qnormalize(quat_cast(r));
+}
+
+vec3 pos_of(mat4 m) { return m[3].xyz; }
+
+bool finite(float x) { return !isnan(x) && !isinf(x); }
+
+// shortest_arc() of ik.cpp.
+vec4 shortest_arc(vec3 a, vec3 b) {
+  const float la = length(a), lb = length(b);
+  if (la < 1e-20 || lb < 1e-20 || !finite(la) || !finite(lb)) return vec4(0, 0, 0, 1);
+  const vec3 u = a / la, v = b / lb;
+  const float d = dot(u, v);
+  if (d < -0.999999) {
+    vec3 axis = cross(vec3(1, 0, 0), u);
+    if (length(axis) < 1e-3) axis = cross(vec3(0, 1, 0), u);
+    // glm::angleAxis(pi, axis) in float32: cos(pi / 2) rounds to -4.371139e-8.
+    return vec4(normalize(axis), -4.371139e-8);
+  }
+  const vec3 c = cross(u, v);
+  return qnormalize(vec4(c, 1.0 + d));
+}
+
+// Transform::from_matrix: T, R, S of an affine matrix without shear.
+void from_matrix(mat4 m, out vec3 t, out vec4 r, out vec3 s) {
+  t = m[3].xyz;
+  const vec3 c0 = m[0].xyz, c1 = m[1].xyz, c2 = m[2].xyz;
+  s = vec3(length(c0), length(c1), length(c2));
+  if (dot(cross(c0, c1), c2) < 0.0) s.x = -s.x;
+  const mat3 rm = mat3(s.x != 0.0 ? c0 / s.x : vec3(1, 0, 0), s.y != 0.0 ? c1 / s.y : vec3(0, 1, 0),
+                       s.z != 0.0 ? c2 / s.z : vec3(0, 0, 1));
+  r = qnormalize(quat_cast(rm));
+}
+
+vec3 direction_or(vec3 v, vec3 fallback) {
+  const float l = length(v);
+  return l > 1e-20 ? v / l : fallback;
+}
+
+int packed_int(int base, int k) { return plan_i[base + (k >> 2)][k & 3]; }
+
+// ---- per-invocation state ----
+
+int g_source_base;  // scratch index of source world 0
+int g_target_base;  // scratch index of target world 0
+int g_out;          // out_local index of target joint 0 (vec4 units)
+int g_target_i;     // plan_i index of target joint 0 (two ivec4 per joint)
+int g_target_f;     // plan_f index of target joint 0 (five vec4 per joint)
+mat4 g_target_ancestor;
+
+mat4 target_world(int j) { return scratch[g_target_base + j]; }
+
+mat4 parent_world(int j) {
+  const int p = plan_i[g_target_i + 2 * j].x;
+  return p >= 0 ? scratch[g_target_base + p] : g_target_ancestor;
+}
+
+mat4 out_matrix(int j) {
+  const int o = g_out + 3 * j;
+  return trs_matrix(out_local[o].xyz, out_local[o + 1], out_local[o + 2].xyz);
+}
+
+// refresh_below(): every descendant of `from` (preorder interval), parents first.
+void refresh_below(int from) {
+  const ivec4 a = plan_i[g_target_i + 2 * from];
+  const ivec4 b = plan_i[g_target_i + 2 * from + 1];
+  const int pre = a.w, pre_end = b.x, last = b.y;
+  for (int j = from + 1; j <= last; ++j) {
+    const ivec4 aj = plan_i[g_target_i + 2 * j];
+    if (aj.w <= pre || aj.w > pre_end) continue;
+    scratch[g_target_base + j] = scratch[g_target_base + aj.x] * out_matrix(j);
+  }
+}
+
+void write_out(int j, vec3 t, vec4 r, vec3 s) {
+  const int o = g_out + 3 * j;
+  out_local[o] = vec4(t, 0.0);
+  out_local[o + 1] = r;
+  out_local[o + 2] = vec4(s, 0.0);
+}
+
+void follow_controls(int control_i, int control_f, int control_count) {
+  for (int c = 0; c < control_count; ++c) {
+    const ivec4 ci = plan_i[control_i + c];
+    const int joint = ci.x, limb = ci.y;
+    const int f = control_f + 4 * c;
+    const mat4 rest_relative = mat4(plan_f[f], plan_f[f + 1], plan_f[f + 2], plan_f[f + 3]);
+    const mat4 want = target_world(limb) * rest_relative;
+    const mat4 pw = parent_world(joint);
+    vec3 t, s;
+    vec4 r;
+    from_matrix(inverse(pw) * want, t, r, s);
+    write_out(joint, t, r, s);
+    scratch[g_target_base + joint] = pw * trs_matrix(t, r, s);
+    refresh_below(joint);
+  }
+}
+
+void main() {
+  const int g = int(gl_GlobalInvocationID.x);
+  if (g >= pc.invocation_count) return;
+  const int invocation = pc.first_invocation + g;
+  // The job holding this invocation: the last job whose first invocation is <= it.
+  int lo = 0, hi = pc.job_count - 1;
+  while (lo < hi) {
+    const int mid = (lo + hi + 1) >> 1;
+    if (jobs[2 * mid].w <= invocation) lo = mid;
+    else hi = mid - 1;
+  }
+  const ivec4 job = jobs[2 * lo];
+  const ivec4 job2 = jobs[2 * lo + 1];
+  const int frame = invocation - job.w;
+  if (frame < 0 || frame >= job2.x) return;
+
+  // Plan header (see PlanWriter in retargeter.cpp).
+  const int header = job.x;
+  const ivec4 h0 = plan_i[header];      // source joints, target joints, target pelvis, source pelvis
+  const ivec4 h1 = plan_i[header + 1];  // flags, chain count, control count, source feet count
+  const ivec4 h2 = plan_i[header + 2];  // target feet count, float header, source joints (i), target joints (i)
+  const ivec4 h3 = plan_i[header + 3];  // chains (i), controls (i), ik joints (i), source feet (i)
+  const ivec4 h4 = plan_i[header + 4];  // target feet (i), source joints (f), target joints (f), chains (f)
+  const ivec4 h5 = plan_i[header + 5];  // controls (f)
+  const int ns = h0.x, nt = h0.y, target_pelvis = h0.z, source_pelvis = h0.w;
+  const bool same_rig = (h1.x & 1) != 0;
+  const bool in_place = (h1.x & 2) != 0;
+  const bool foot_contact = (h1.x & 4) != 0;
+  const int chain_count = h1.y, control_count = h1.z, source_feet_count = h1.w;
+  const int target_feet_count = h2.x, fh = h2.y, source_i = h2.z;
+  g_target_i = h2.w;
+  const int chain_i = h3.x, control_i = h3.y, ik_joint_i = h3.z, source_feet_i = h3.w;
+  const int target_feet_i = h4.x, source_f = h4.y, chain_f = h4.w;
+  g_target_f = h4.z;
+  const int control_f = h5.x;
+
+  const vec4 M = plan_f[fh];
+  const vec4 f1 = plan_f[fh + 1];  // source origin, height ratio
+  const vec4 f2 = plan_f[fh + 2];  // target origin, pelvis ratio
+  const vec4 f3 = plan_f[fh + 3];  // source pelvis rest, source floor
+  const vec4 f4 = plan_f[fh + 4];  // target pelvis rest, target floor
+  const vec4 f5 = plan_f[fh + 5];  // source up, horizontal scale
+  const vec4 f6 = plan_f[fh + 6];  // target up, vertical scale
+  g_target_ancestor = mat4(plan_f[fh + 7], plan_f[fh + 8], plan_f[fh + 9], plan_f[fh + 10]);
+  const vec3 source_origin = f1.xyz, target_origin = f2.xyz;
+  const float height_ratio = f1.w, pelvis_ratio = f2.w;
+  const vec3 source_pelvis_rest = f3.xyz, target_pelvis_rest = f4.xyz;
+  const float source_floor = f3.w, target_floor = f4.w;
+  const vec3 source_up = f5.xyz, target_up = f6.xyz;
+  const float horizontal_scale = f5.w, vertical_scale = f6.w;
+
+  g_source_base = g * pc.scratch_stride;
+  g_target_base = g_source_base + ns;
+  g_out = job.z * 3 + frame * nt * 3;
+  const int src = job.y * 3 + frame * ns * 3;
+
+  // Source FK.
+  const mat4 source_anc = source_ancestor[job2.y + frame];
+  for (int j = 0; j < ns; ++j) {
+    const int p = plan_i[source_i + j].x;
+    const int o = src + 3 * j;
+    const mat4 local = trs_matrix(source_local[o].xyz, source_local[o + 1], source_local[o + 2].xyz);
+    scratch[g_source_base + j] = (p >= 0 ? scratch[g_source_base + p] : source_anc) * local;
+  }
+
+  // Imitation with target FK; the root (pelvis translation) first.
+  for (int j = 0; j < nt; ++j) {
+    const int tf = g_target_f + 5 * j;
+    vec3 t = plan_f[tf].xyz;
+    vec4 r = plan_f[tf + 1];
+    const vec3 s = plan_f[tf + 2].xyz;
+    const ivec4 ti = plan_i[g_target_i + 2 * j];  // parent, driver, chord_to, preorder
+    const mat4 pw = ti.x >= 0 ? scratch[g_target_base + ti.x] : g_target_ancestor;
+    const int d = ti.y;
+    if (d >= 0) {
+      const mat4 swd = scratch[g_source_base + d];
+      const vec4 sf = plan_f[source_f + 2 * d];  // bind inverse
+      vec4 delta = qmul(rot_of(swd), sf);
+      const int c = ti.z;
+      if (c >= 0) {
+        const vec3 chord_rest = plan_f[tf + 3].xyz;
+        delta = qmul(shortest_arc(qrot(delta, chord_rest), pos_of(scratch[g_source_base + c]) - pos_of(swd)), delta);
+      }
+      const vec4 world_rotation = qmul(qmul(M, delta), plan_f[tf + 4]);
+      r = qnormalize(qmul(qinv(rot_of(pw)), world_rotation));
+      const int sp = plan_i[source_i + d].x;
+      if (same_rig && sp >= 0) {
+        const vec3 offset = source_local[src + 3 * d].xyz - plan_f[source_f + 2 * d + 1].xyz;
+        const vec3 world_offset = mat3(scratch[g_source_base + sp]) * offset;
+        t += inverse(mat3(pw)) * (qrot(M, world_offset) * height_ratio);
+      }
+    }
+    if (j == target_pelvis) {
+      const vec3 ps = pos_of(scratch[g_source_base + source_pelvis]);
+      vec3 disp = ps - source_pelvis_rest;
+      disp -= source_up * dot(disp, source_up);
+      const float h = dot(ps, source_up) - source_floor;
+      vec3 p = target_pelvis_rest - target_up * dot(target_pelvis_rest, target_up);
+      if (!in_place) p += qrot(M, disp) * (pelvis_ratio * horizontal_scale);
+      p += target_up * (target_floor + h * pelvis_ratio * vertical_scale);
+      t = (inverse(pw) * vec4(p, 1.0)).xyz;
+    }
+    write_out(j, t, r, s);
+    scratch[g_target_base + j] = pw * trs_matrix(t, r, s);
+  }
+
+  // Foot contact: controls first (the robot's feet are controls), then the pelvis moves vertically.
+  if (foot_contact) {
+    follow_controls(control_i, control_f, control_count);
+    float s_low = 3.4e38, t_low = 3.4e38;
+    for (int k = 0; k < source_feet_count; ++k)
+      s_low = min(s_low, dot(pos_of(scratch[g_source_base + packed_int(source_feet_i, k)]), source_up));
+    for (int k = 0; k < target_feet_count; ++k)
+      t_low = min(t_low, dot(pos_of(target_world(packed_int(target_feet_i, k))), target_up));
+    const float want = target_floor + (s_low - source_floor) * pelvis_ratio * vertical_scale;
+    const mat4 pw = parent_world(target_pelvis);
+    const vec3 shift = target_up * (want - t_low);
+    const int o = g_out + 3 * target_pelvis;
+    out_local[o] = vec4(out_local[o].xyz + (inverse(pw) * vec4(shift, 0.0)).xyz, 0.0);
+    scratch[g_target_base + target_pelvis] = pw * out_matrix(target_pelvis);
+    refresh_below(target_pelvis);
+  }
+
+  // Chain-goal scaling and FABRIK, chains in hierarchy order (only the chains IK is on for).
+  vec3 points[kMaxChainNodes];
+  float lengths[kMaxChainNodes];
+  for (int ci = 0; ci < chain_count; ++ci) {
+    const ivec4 ca = plan_i[chain_i + 2 * ci];      // first (into ik joints), count, source root, source end
+    const ivec4 cb = plan_i[chain_i + 2 * ci + 1];  // virtual-end control, iterations, anchor (0 rel, 1 world, 2 floor)
+    const vec4 fa = plan_f[chain_f + 2 * ci];       // length ratio, source end rest height, target end rest height, d
+    const vec4 fb = plan_f[chain_f + 2 * ci + 1];   // tolerance
+    const int first = ca.x, n = ca.y;
+    const int virtual_control = cb.x, iterations = cb.y, anchor = cb.z;
+    mat4 virtual_rest_relative = mat4(1.0);
+    int virtual_limb = -1;
+    if (virtual_control >= 0) {
+      virtual_limb = plan_i[control_i + virtual_control].y;
+      const int f = control_f + 4 * virtual_control;
+      virtual_rest_relative = mat4(plan_f[f], plan_f[f + 1], plan_f[f + 2], plan_f[f + 3]);
+    }
+    const vec3 rt = pos_of(target_world(packed_int(ik_joint_i, first)));
+    const vec3 ts = pos_of(scratch[g_source_base + ca.w]), rs = pos_of(scratch[g_source_base + ca.z]);
+    const float k = 1.0 + fa.w * (fa.x - 1.0);
+    vec3 goal;
+    if (anchor == 1) {
+      const vec3 world_goal = target_origin + (qrot(M, ts - source_origin)) * height_ratio;
+      goal = rt + (world_goal - rt) * k;
+    } else {
+      goal = rt + (qrot(M, ts - rs)) * (height_ratio * k);
+      if (anchor == 2) {
+        const float source_above = dot(ts, source_up) - source_floor - fa.y;
+        const float above = fa.z + source_above * pelvis_ratio * vertical_scale;
+        goal += target_up * (target_floor + above - dot(goal, target_up));
+      }
+    }
+    for (int q = 0; q < n; ++q) {
+      const int jq = packed_int(ik_joint_i, first + q);
+      points[q] = (q == n - 1 && virtual_limb >= 0) ? pos_of(target_world(virtual_limb) * virtual_rest_relative)
+                                                    : pos_of(target_world(jq));
+    }
+    for (int q = 0; q + 1 < n; ++q) lengths[q] = length(points[q + 1] - points[q]);
+
+    // solve_fabrik() of ik.cpp; m bones, points[0..m].
+    const int m = n - 1;
+    float reach = 0.0;
+    for (int q = 0; q < m; ++q) reach += lengths[q];
+    const vec3 root = points[0];
+    if (m > 0 && reach > 0.0) {
+      if (length(goal - root) >= reach) {
+        const vec3 fallback = direction_or(points[m] - points[0], vec3(0, 1, 0));
+        const vec3 dir = direction_or(goal - points[0], fallback);
+        for (int q = 0; q < m; ++q) points[q + 1] = points[q] + dir * lengths[q];
+      } else {
+        const float tol = fb.x * reach;
+        for (int it = 0; it < iterations; ++it) {
+          if (length(points[m] - goal) <= tol) break;
+          points[m] = goal;
+          for (int q = m - 1; q >= 0; --q) {
+            const vec3 dq = direction_or(points[q] - points[q + 1], direction_or(points[q] - root, vec3(0, 1, 0)));
+            points[q] = points[q + 1] + dq * lengths[q];
+          }
+          points[0] = root;
+          for (int q = 0; q < m; ++q) {
+            const vec3 dq = direction_or(points[q + 1] - points[q], direction_or(goal - points[q], vec3(0, 1, 0)));
+            points[q + 1] = points[q] + dq * lengths[q];
+          }
+        }
+      }
+    }
+
+    // Positions back to rotations: a minimal swing per joint keeps its twist.
+    for (int q = 0; q + 1 < n; ++q) {
+      const int j = packed_int(ik_joint_i, first + q);
+      const int jn = packed_int(ik_joint_i, first + q + 1);
+      const mat4 tj = target_world(j);
+      const vec3 next = (q + 1 == n - 1 && virtual_limb >= 0) ? pos_of(target_world(virtual_limb) * virtual_rest_relative)
+                                                              : pos_of(target_world(jn));
+      const vec3 current = next - pos_of(tj);
+      const vec3 wanted = points[q + 1] - points[q];
+      if (length(current) < 1e-12 || length(wanted) < 1e-12) continue;
+      const vec4 swing = shortest_arc(current, wanted);
+      const mat4 pw = parent_world(j);
+      const int o = g_out + 3 * j;
+      out_local[o + 1] = qnormalize(qmul(qmul(qinv(rot_of(pw)), swing), rot_of(tj)));
+      scratch[g_target_base + j] = pw * out_matrix(j);
+      refresh_below(j);
+    }
+  }
+
+  // Control joints follow their limbs rigidly.
+  follow_controls(control_i, control_f, control_count);
+}

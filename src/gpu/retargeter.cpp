@@ -1,0 +1,831 @@
+// The batched Vulkan retargeter: plan tables uploaded once per plan, jobs packed into persistently
+// mapped batch buffers, one compute dispatch series per submission (shaders/retarget.comp), CPU
+// fallback for plans the shader does not cover.
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <map>
+#include <optional>
+#include <thread>
+
+#include <glm/gtc/quaternion.hpp>
+
+#include "chainshift/gpu.h"
+#include "shaders.h"
+#include "vk_handles.h"
+
+namespace chainshift::gpu {
+
+namespace {
+
+constexpr int kMaxChainNodes = 32;          // local arrays in the shader (kMaxChainNodes there)
+constexpr int kWorkgroupSize = 64;          // local_size_x in the shader
+constexpr long long kLoopBudget = 16384;    // loop iterations per invocation; lavapipe stops at 65535
+constexpr int kBindings = 7;
+constexpr VkDeviceSize kTransformBytes = 3 * sizeof(glm::vec4);
+
+using Clock = std::chrono::steady_clock;
+double ms_since(Clock::time_point t0) { return std::chrono::duration<double, std::milli>(Clock::now() - t0).count(); }
+
+glm::vec4 q4(const glm::quat& q) { return {q.x, q.y, q.z, q.w}; }
+
+struct Push {
+  std::int32_t job_count, first_invocation, invocation_count, scratch_stride;
+};
+
+// Preorder numbers and the largest joint index of each subtree, for the shader's refresh_below().
+struct Subtrees {
+  std::vector<int> pre, pre_end, last;
+};
+
+Subtrees subtrees(const std::vector<int>& parents) {
+  const int n = static_cast<int>(parents.size());
+  std::vector<std::vector<int>> children(n);
+  std::vector<int> roots;
+  for (int j = 0; j < n; ++j) (parents[j] >= 0 ? children[parents[j]] : roots).push_back(j);
+  Subtrees s{std::vector<int>(n), std::vector<int>(n), std::vector<int>(n)};
+  int counter = 0;
+  // Iterative DFS (no recursion depth limit): enter assigns pre, leave computes the subtree extents.
+  std::vector<std::pair<int, size_t>> stack;
+  for (int r : roots) {
+    stack.push_back({r, 0});
+    s.pre[r] = counter++;
+    while (!stack.empty()) {
+      auto& [j, next] = stack.back();
+      if (next < children[j].size()) {
+        const int c = children[j][next++];
+        s.pre[c] = counter++;
+        stack.push_back({c, 0});
+      } else {
+        const int done = j;
+        s.pre_end[done] = counter - 1;
+        s.last[done] = done;
+        for (int c : children[done]) s.last[done] = std::max(s.last[done], s.last[c]);
+        stack.pop_back();
+      }
+    }
+  }
+  return s;
+}
+
+void push_packed(std::vector<glm::ivec4>& out, const std::vector<int>& values) {
+  for (size_t k = 0; k < values.size(); k += 4) {
+    glm::ivec4 v(0);
+    for (size_t c = 0; c < 4 && k + c < values.size(); ++c) v[static_cast<int>(c)] = values[k + c];
+    out.push_back(v);
+  }
+}
+
+const char* solver_name(Solver s) {
+  switch (s) {
+    case Solver::kCcd: return "CCD";
+    case Solver::kJacobian: return "Jacobian DLS";
+    case Solver::kFabrik: break;
+  }
+  return "FABRIK";
+}
+
+void check_plan(const RetargetPlan& p) {
+  const size_t ns = static_cast<size_t>(p.source_joints), nt = static_cast<size_t>(p.target_joints);
+  auto bad = [](const std::string& what) { throw Error("RetargetPlan: " + what); };
+  if (p.source_joints <= 0 || p.target_joints <= 0) bad("no joints");
+  if (p.source_parents.size() != ns || p.source_bind_inverse.size() != ns || p.source_rest_translation.size() != ns)
+    bad("source tables do not have source_joints entries");
+  if (p.target_parents.size() != nt || p.target_rest_local.size() != nt || p.driver.size() != nt || p.chord_to.size() != nt ||
+      p.chord_rest.size() != nt || p.post.size() != nt)
+    bad("target tables do not have target_joints entries");
+  if (p.target_ancestor.size() != 1) bad("target_ancestor must hold one matrix");
+  for (size_t j = 0; j < ns; ++j)
+    if (p.source_parents[j] >= static_cast<int>(j)) bad("source joint " + std::to_string(j) + " is stored before its parent");
+  for (size_t j = 0; j < nt; ++j) {
+    if (p.target_parents[j] >= static_cast<int>(j)) bad("target joint " + std::to_string(j) + " is stored before its parent");
+    if (p.driver[j] >= p.source_joints || p.chord_to[j] >= p.source_joints) bad("target joint " + std::to_string(j) + ": driver out of range");
+  }
+  if (p.source_pelvis < 0 || p.source_pelvis >= p.source_joints || p.target_pelvis < 0 || p.target_pelvis >= p.target_joints)
+    bad("pelvis out of range");
+  for (const auto& c : p.ik_chains) {
+    if (c.first < 0 || c.count < 0 || static_cast<size_t>(c.first + c.count) > p.ik_joints.size()) bad("IK chain " + c.name + " out of range");
+    if (c.source_root < 0 || c.source_root >= p.source_joints || c.source_end < 0 || c.source_end >= p.source_joints)
+      bad("IK chain " + c.name + ": source joints out of range");
+  }
+  for (int j : p.ik_joints)
+    if (j < 0 || j >= p.target_joints) bad("IK joint out of range");
+  for (const auto& c : p.controls)
+    if (c.joint < 0 || c.joint >= p.target_joints || c.limb < 0 || c.limb >= p.target_joints) bad("control joint out of range");
+  for (int j : p.source_feet)
+    if (j < 0 || j >= p.source_joints) bad("source foot out of range");
+  for (int j : p.target_feet)
+    if (j < 0 || j >= p.target_joints) bad("target foot out of range");
+}
+
+// A buffer that keeps its contents' capacity and grows by doubling.
+struct GrowingBuffer {
+  MappedBuffer buffer;
+  bool prefer_device_local = false;
+  // True when the buffer was (re)created, so descriptors must be rewritten. Old contents are lost.
+  bool reserve(VkDevice device, const Context& ctx, VkDeviceSize bytes) {
+    bytes = std::max<VkDeviceSize>(bytes, 256);
+    if (buffer && buffer.size() >= bytes) return false;
+    VkDeviceSize size = buffer ? buffer.size() : 256;
+    while (size < bytes) size *= 2;
+    // A descriptor spans the whole buffer, so growth stops at the storage buffer range.
+    const VkDeviceSize range = ctx.properties().limits.maxStorageBufferRange;
+    if (size > range) size = std::max(bytes, range);
+    if (size > range) throw Error("a batch buffer of " + std::to_string(bytes) + " bytes exceeds the device's storage buffer range");
+    buffer = MappedBuffer();  // release first: peak memory stays one buffer
+    buffer = MappedBuffer(device, ctx.memory_properties(), ctx.properties().limits, size, VK_BUFFER_USAGE_STORAGE_BUFFER_BIT,
+                          prefer_device_local);
+    return true;
+  }
+};
+
+}  // namespace
+
+struct VulkanRetargeter::Impl {
+  Context& ctx;
+  VkDevice device;
+  RetargeterOptions options;
+
+  struct PlanRecord {
+    RetargetPlan plan;
+    RetargetSettings settings;
+    bool gpu = false;
+    std::string reason;
+    int header = 0;  // plan_i index of the header
+    int stride = 0;  // mat4 scratch per invocation
+  };
+  std::vector<PlanRecord> plans;
+  std::vector<glm::vec4> plan_f;
+  std::vector<glm::ivec4> plan_i;
+  size_t uploaded_f = 0, uploaded_i = 0;  // host entries already in the device buffers
+  std::vector<std::string> notes;
+  RunStats stats;
+
+  DescriptorSetLayoutHandle set_layout;
+  PipelineLayoutHandle pipeline_layout;
+  PipelineHandle pipeline;
+  DescriptorPoolHandle descriptor_pool;
+  VkDescriptorSet set = VK_NULL_HANDLE;  // freed with the pool
+  CommandPoolHandle command_pool;
+  VkCommandBuffer command_buffer = VK_NULL_HANDLE;  // freed with the pool
+  FenceHandle fence;
+  bool in_flight = false;  // submitted and not yet waited for
+
+  // Bindings 0..6: plan_f, plan_i, jobs, source local, source ancestor, target local, scratch.
+  GrowingBuffer buffers[kBindings];
+  bool descriptors_dirty = true;
+
+  Impl(Context& context, RetargeterOptions o) : ctx(context), device(context.device()), options(std::move(o)) {
+    if (!options.log) options.log = [](const std::string& m) { std::fprintf(stderr, "chainshift: %s\n", m.c_str()); };
+    buffers[0].prefer_device_local = buffers[1].prefer_device_local = true;
+    create_pipeline();
+    create_commands();
+    for (int b = 0; b < kBindings; ++b) reserve(b, 256);
+    write_descriptors();
+    try {
+      warm_up();
+    } catch (...) {
+      // ~Impl does not run for a constructor that throws: nothing may stay in flight.
+      if (in_flight) {
+        VkFence f = fence.get();
+        vkWaitForFences(device, 1, &f, VK_TRUE, UINT64_MAX);
+      }
+      throw;
+    }
+  }
+
+  ~Impl() {
+    // Nothing may be in flight when the objects go: run() always waits, but an exception between
+    // submit and wait must not leave work running on destroyed buffers.
+    if (in_flight) {
+      VkFence f = fence.get();
+      vkWaitForFences(device, 1, &f, VK_TRUE, UINT64_MAX);
+    }
+  }
+
+  void say(const std::string& m) {
+    notes.push_back(m);
+    options.log(m);
+  }
+
+  void create_pipeline() {
+    VkDescriptorSetLayoutBinding bindings[kBindings];
+    for (int b = 0; b < kBindings; ++b) {
+      bindings[b] = {};
+      bindings[b].binding = static_cast<std::uint32_t>(b);
+      bindings[b].descriptorType = VK_DESCRIPTOR_TYPE_STORAGE_BUFFER;
+      bindings[b].descriptorCount = 1;
+      bindings[b].stageFlags = VK_SHADER_STAGE_COMPUTE_BIT;
+    }
+    auto dl = vk_struct<VkDescriptorSetLayoutCreateInfo>(VK_STRUCTURE_TYPE_DESCRIPTOR_SET_LAYOUT_CREATE_INFO);
+    dl.bindingCount = kBindings;
+    dl.pBindings = bindings;
+    VkDescriptorSetLayout layout = VK_NULL_HANDLE;
+    check(vkCreateDescriptorSetLayout(device, &dl, nullptr, &layout), "vkCreateDescriptorSetLayout");
+    set_layout = DescriptorSetLayoutHandle(device, layout);
+
+    VkPushConstantRange range{VK_SHADER_STAGE_COMPUTE_BIT, 0, sizeof(Push)};
+    auto pl = vk_struct<VkPipelineLayoutCreateInfo>(VK_STRUCTURE_TYPE_PIPELINE_LAYOUT_CREATE_INFO);
+    pl.setLayoutCount = 1;
+    pl.pSetLayouts = &layout;
+    pl.pushConstantRangeCount = 1;
+    pl.pPushConstantRanges = &range;
+    VkPipelineLayout playout = VK_NULL_HANDLE;
+    check(vkCreatePipelineLayout(device, &pl, nullptr, &playout), "vkCreatePipelineLayout");
+    pipeline_layout = PipelineLayoutHandle(device, playout);
+
+    const auto code = retarget_shader_spirv();
+    auto sm = vk_struct<VkShaderModuleCreateInfo>(VK_STRUCTURE_TYPE_SHADER_MODULE_CREATE_INFO);
+    sm.codeSize = code.size_bytes();
+    sm.pCode = code.data();
+    VkShaderModule module = VK_NULL_HANDLE;
+    check(vkCreateShaderModule(device, &sm, nullptr, &module), "vkCreateShaderModule (retarget.comp)");
+    const ShaderModuleHandle shader(device, module);  // only needed until the pipeline exists
+
+    auto cp = vk_struct<VkComputePipelineCreateInfo>(VK_STRUCTURE_TYPE_COMPUTE_PIPELINE_CREATE_INFO);
+    cp.stage.sType = VK_STRUCTURE_TYPE_PIPELINE_SHADER_STAGE_CREATE_INFO;
+    cp.stage.stage = VK_SHADER_STAGE_COMPUTE_BIT;
+    cp.stage.module = module;
+    cp.stage.pName = "main";
+    cp.layout = playout;
+    VkPipeline p = VK_NULL_HANDLE;
+    check(vkCreateComputePipelines(device, ctx.pipeline_cache(), 1, &cp, nullptr, &p), "vkCreateComputePipelines (retarget.comp)");
+    pipeline = PipelineHandle(device, p);
+
+    VkDescriptorPoolSize size{VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, kBindings};
+    auto dp = vk_struct<VkDescriptorPoolCreateInfo>(VK_STRUCTURE_TYPE_DESCRIPTOR_POOL_CREATE_INFO);
+    dp.maxSets = 1;
+    dp.poolSizeCount = 1;
+    dp.pPoolSizes = &size;
+    VkDescriptorPool pool = VK_NULL_HANDLE;
+    check(vkCreateDescriptorPool(device, &dp, nullptr, &pool), "vkCreateDescriptorPool");
+    descriptor_pool = DescriptorPoolHandle(device, pool);
+    auto da = vk_struct<VkDescriptorSetAllocateInfo>(VK_STRUCTURE_TYPE_DESCRIPTOR_SET_ALLOCATE_INFO);
+    da.descriptorPool = pool;
+    da.descriptorSetCount = 1;
+    da.pSetLayouts = &layout;
+    check(vkAllocateDescriptorSets(device, &da, &set), "vkAllocateDescriptorSets");
+  }
+
+  void create_commands() {
+    auto ci = vk_struct<VkCommandPoolCreateInfo>(VK_STRUCTURE_TYPE_COMMAND_POOL_CREATE_INFO);
+    ci.flags = VK_COMMAND_POOL_CREATE_RESET_COMMAND_BUFFER_BIT;
+    ci.queueFamilyIndex = ctx.queue_family();
+    VkCommandPool pool = VK_NULL_HANDLE;
+    check(vkCreateCommandPool(device, &ci, nullptr, &pool), "vkCreateCommandPool");
+    command_pool = CommandPoolHandle(device, pool);
+    auto ai = vk_struct<VkCommandBufferAllocateInfo>(VK_STRUCTURE_TYPE_COMMAND_BUFFER_ALLOCATE_INFO);
+    ai.commandPool = pool;
+    ai.level = VK_COMMAND_BUFFER_LEVEL_PRIMARY;
+    ai.commandBufferCount = 1;
+    check(vkAllocateCommandBuffers(device, &ai, &command_buffer), "vkAllocateCommandBuffers");
+    auto fi = vk_struct<VkFenceCreateInfo>(VK_STRUCTURE_TYPE_FENCE_CREATE_INFO);
+    VkFence f = VK_NULL_HANDLE;
+    check(vkCreateFence(device, &fi, nullptr, &f), "vkCreateFence");
+    fence = FenceHandle(device, f);
+  }
+
+  void write_descriptors() {
+    VkDescriptorBufferInfo infos[kBindings];
+    VkWriteDescriptorSet writes[kBindings];
+    for (int b = 0; b < kBindings; ++b) {
+      infos[b] = {buffers[b].buffer.buffer(), 0, VK_WHOLE_SIZE};
+      writes[b] = vk_struct<VkWriteDescriptorSet>(VK_STRUCTURE_TYPE_WRITE_DESCRIPTOR_SET);
+      writes[b].dstSet = set;
+      writes[b].dstBinding = static_cast<std::uint32_t>(b);
+      writes[b].descriptorCount = 1;
+      writes[b].descriptorType = VK_DESCRIPTOR_TYPE_STORAGE_BUFFER;
+      writes[b].pBufferInfo = &infos[b];
+    }
+    vkUpdateDescriptorSets(device, kBindings, writes, 0, nullptr);
+    descriptors_dirty = false;
+  }
+
+  // The first dispatch of a pipeline compiles it on lavapipe (40-500 ms): do it now, with no work.
+  void warm_up() {
+    submit_own({Push{0, 0, 0, 0}}, 1);
+    wait();
+  }
+
+  // Records the pipeline, one dispatch per pass (a barrier between passes: they share the scratch
+  // buffer) and a final barrier that makes the outputs visible to the host.
+  void record_commands(VkCommandBuffer cmd, const std::vector<Push>& passes, int groups_of_empty) const {
+    vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, pipeline.get());
+    vkCmdBindDescriptorSets(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, pipeline_layout.get(), 0, 1, &set, 0, nullptr);
+    for (size_t k = 0; k < passes.size(); ++k) {
+      if (k > 0) {
+        auto mb = vk_struct<VkMemoryBarrier>(VK_STRUCTURE_TYPE_MEMORY_BARRIER);
+        mb.srcAccessMask = VK_ACCESS_SHADER_WRITE_BIT | VK_ACCESS_SHADER_READ_BIT;
+        mb.dstAccessMask = VK_ACCESS_SHADER_WRITE_BIT | VK_ACCESS_SHADER_READ_BIT;
+        vkCmdPipelineBarrier(cmd, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, 0, 1, &mb, 0, nullptr, 0,
+                             nullptr);
+      }
+      vkCmdPushConstants(cmd, pipeline_layout.get(), VK_SHADER_STAGE_COMPUTE_BIT, 0, sizeof(Push), &passes[k]);
+      const int groups = passes[k].invocation_count > 0 ? (passes[k].invocation_count + kWorkgroupSize - 1) / kWorkgroupSize
+                                                        : groups_of_empty;
+      vkCmdDispatch(cmd, static_cast<std::uint32_t>(groups), 1, 1);
+    }
+    auto mb = vk_struct<VkMemoryBarrier>(VK_STRUCTURE_TYPE_MEMORY_BARRIER);
+    mb.srcAccessMask = VK_ACCESS_SHADER_WRITE_BIT;
+    mb.dstAccessMask = VK_ACCESS_HOST_READ_BIT;
+    vkCmdPipelineBarrier(cmd, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, VK_PIPELINE_STAGE_HOST_BIT, 0, 1, &mb, 0, nullptr, 0, nullptr);
+  }
+
+  // Records into the retargeter's own command buffer and submits it on the context's queue.
+  void submit_own(const std::vector<Push>& passes, int groups_of_empty) {
+    if (in_flight) wait();
+    check(vkResetCommandBuffer(command_buffer, 0), "vkResetCommandBuffer");
+    auto bi = vk_struct<VkCommandBufferBeginInfo>(VK_STRUCTURE_TYPE_COMMAND_BUFFER_BEGIN_INFO);
+    bi.flags = VK_COMMAND_BUFFER_USAGE_ONE_TIME_SUBMIT_BIT;
+    check(vkBeginCommandBuffer(command_buffer, &bi), "vkBeginCommandBuffer");
+    record_commands(command_buffer, passes, groups_of_empty);
+    check(vkEndCommandBuffer(command_buffer), "vkEndCommandBuffer");
+    VkFence f = fence.get();
+    check(vkResetFences(device, 1, &f), "vkResetFences");
+    auto si = vk_struct<VkSubmitInfo>(VK_STRUCTURE_TYPE_SUBMIT_INFO);
+    si.commandBufferCount = 1;
+    si.pCommandBuffers = &command_buffer;
+    check(vkQueueSubmit(ctx.queue(), 1, &si, f), "vkQueueSubmit");
+    in_flight = true;
+  }
+
+  void wait() {
+    if (!in_flight) return;
+    VkFence f = fence.get();
+    in_flight = false;
+    check(vkWaitForFences(device, 1, &f, VK_TRUE, UINT64_MAX), "vkWaitForFences");
+  }
+
+  // ---- plans ----
+
+  int add_plan(const RetargetPlan& plan, const RetargetSettings& settings) {
+    check_plan(plan);
+    PlanRecord rec;
+    rec.plan = plan;
+    rec.settings = settings;
+    rec.stride = plan.source_joints + plan.target_joints;
+    const int index = static_cast<int>(plans.size());
+
+    // Chains with IK on, resolved exactly as retarget_frame() does.
+    struct ChainEntry {
+      const RetargetPlan::IkChain* chain;
+      ChainSettings cs;
+      int virtual_control;
+    };
+    std::vector<ChainEntry> chains;
+    for (const auto& chain : plan.ik_chains) {
+      const ChainSettings& cs = settings.for_chain(chain.name);
+      if (cs.ik == IkMode::kOff || (cs.ik == IkMode::kAuto && (!chain.leg || plan.same_rig))) continue;
+      if (cs.solver != Solver::kFabrik && rec.reason.empty())
+        rec.reason = std::string("chain '") + chain.name + "' uses the " + solver_name(cs.solver) +
+                     " solver, which the GPU kernel does not implement (FABRIK only)";
+      if (chain.count > kMaxChainNodes && rec.reason.empty())
+        rec.reason = "chain '" + chain.name + "' has " + std::to_string(chain.count) + " IK nodes; the GPU kernel holds at most " +
+                     std::to_string(kMaxChainNodes);
+      int vc = -1;
+      if (chain.virtual_end && chain.count > 0) {
+        const int end = plan.ik_joints[chain.first + chain.count - 1];
+        for (size_t c = 0; c < plan.controls.size() && vc < 0; ++c)
+          if (plan.controls[c].joint == end) vc = static_cast<int>(c);
+      }
+      chains.push_back({&chain, cs, vc});
+    }
+    const bool foot_contact = settings.root.foot_contact && !plan.same_rig && !plan.target_feet.empty() && !plan.source_feet.empty();
+
+    // Loop iterations of one invocation (every loop of the shader, worst case).
+    const Subtrees st = subtrees(plan.target_parents);
+    auto refresh_cost = [&](int j) { return 1LL + (st.last[j] - j); };
+    long long loops = 32 + plan.source_joints + plan.target_joints;
+    long long controls_cost = 0;
+    for (const auto& c : plan.controls) controls_cost += refresh_cost(c.joint);
+    loops += controls_cost * (foot_contact ? 2 : 1);
+    if (foot_contact)
+      loops += static_cast<long long>(plan.source_feet.size() + plan.target_feet.size()) + refresh_cost(plan.target_pelvis);
+    for (const auto& e : chains) {
+      const long long n = e.chain->count;
+      loops += 3 * n + std::max(0, e.cs.iterations) * (2 * n + 1);
+      for (int q = 0; q + 1 < n; ++q) loops += refresh_cost(plan.ik_joints[e.chain->first + q]);
+    }
+    if (loops > kLoopBudget && rec.reason.empty())
+      rec.reason = "one frame needs about " + std::to_string(loops) + " shader loop iterations, over the GPU kernel's budget of " +
+                   std::to_string(kLoopBudget) + " (lavapipe stops loops at 65535)";
+    if (!rec.reason.empty()) {
+      say("plan " + std::to_string(index) + " runs on the CPU: " + rec.reason);
+      plans.push_back(std::move(rec));
+      return index;
+    }
+    rec.gpu = true;
+
+    // Tables (layout read by shaders/retarget.comp).
+    const int ns = plan.source_joints, nt = plan.target_joints;
+    const int header = static_cast<int>(plan_i.size());
+    plan_i.resize(plan_i.size() + 6, glm::ivec4(0));
+    const int fh = static_cast<int>(plan_f.size());
+    const glm::quat M = plan.source_to_target;
+    plan_f.push_back(q4(M));
+    plan_f.push_back(glm::vec4(plan.source_origin, plan.height_ratio));
+    plan_f.push_back(glm::vec4(plan.target_origin, plan.pelvis_ratio));
+    plan_f.push_back(glm::vec4(plan.source_pelvis_rest, plan.source_floor));
+    plan_f.push_back(glm::vec4(plan.target_pelvis_rest, plan.target_floor));
+    plan_f.push_back(glm::vec4(plan.source_up, settings.root.horizontal_scale));
+    plan_f.push_back(glm::vec4(plan.target_up, settings.root.vertical_scale));
+    for (int c = 0; c < 4; ++c) plan_f.push_back(plan.target_ancestor[0][c]);
+
+    const int source_i = static_cast<int>(plan_i.size());
+    for (int j = 0; j < ns; ++j) plan_i.push_back(glm::ivec4(plan.source_parents[j], 0, 0, 0));
+    const int source_f = static_cast<int>(plan_f.size());
+    for (int j = 0; j < ns; ++j) {
+      plan_f.push_back(q4(plan.source_bind_inverse[j]));
+      plan_f.push_back(glm::vec4(plan.source_rest_translation[j], 0.0f));
+    }
+    const int target_i = static_cast<int>(plan_i.size());
+    for (int j = 0; j < nt; ++j) {
+      plan_i.push_back(glm::ivec4(plan.target_parents[j], plan.driver[j], plan.chord_to[j], st.pre[j]));
+      plan_i.push_back(glm::ivec4(st.pre_end[j], st.last[j], 0, 0));
+    }
+    const int target_f = static_cast<int>(plan_f.size());
+    for (int j = 0; j < nt; ++j) {
+      const Transform& r = plan.target_rest_local[j];
+      plan_f.push_back(glm::vec4(r.translation, 0.0f));
+      plan_f.push_back(q4(r.rotation));
+      plan_f.push_back(glm::vec4(r.scale, 0.0f));
+      plan_f.push_back(glm::vec4(plan.chord_rest[j], 0.0f));
+      plan_f.push_back(q4(plan.post[j]));
+    }
+    const int chain_i = static_cast<int>(plan_i.size());
+    for (const auto& e : chains) {
+      const int anchor = e.cs.anchor == Anchor::kWorld ? 1 : e.cs.anchor == Anchor::kFloor ? 2 : 0;
+      plan_i.push_back(glm::ivec4(e.chain->first, e.chain->count, e.chain->source_root, e.chain->source_end));
+      plan_i.push_back(glm::ivec4(e.virtual_control, e.cs.iterations, anchor, 0));
+    }
+    const int chain_f = static_cast<int>(plan_f.size());
+    for (const auto& e : chains) {
+      plan_f.push_back(glm::vec4(e.chain->length_ratio, e.chain->source_end_rest_height, e.chain->target_end_rest_height, e.cs.d));
+      plan_f.push_back(glm::vec4(e.cs.tolerance, 0.0f, 0.0f, 0.0f));
+    }
+    const int control_i = static_cast<int>(plan_i.size());
+    for (const auto& c : plan.controls) plan_i.push_back(glm::ivec4(c.joint, c.limb, 0, 0));
+    const int control_f = static_cast<int>(plan_f.size());
+    for (const auto& c : plan.controls)
+      for (int k = 0; k < 4; ++k) plan_f.push_back(c.rest_relative[k]);
+    const int ik_joint_i = static_cast<int>(plan_i.size());
+    push_packed(plan_i, plan.ik_joints);
+    const int source_feet_i = static_cast<int>(plan_i.size());
+    push_packed(plan_i, plan.source_feet);
+    const int target_feet_i = static_cast<int>(plan_i.size());
+    push_packed(plan_i, plan.target_feet);
+
+    const int flags = (plan.same_rig ? 1 : 0) | (settings.root.in_place ? 2 : 0) | (foot_contact ? 4 : 0);
+    plan_i[header + 0] = {ns, nt, plan.target_pelvis, plan.source_pelvis};
+    plan_i[header + 1] = {flags, static_cast<int>(chains.size()), static_cast<int>(plan.controls.size()),
+                          static_cast<int>(plan.source_feet.size())};
+    plan_i[header + 2] = {static_cast<int>(plan.target_feet.size()), fh, source_i, target_i};
+    plan_i[header + 3] = {chain_i, control_i, ik_joint_i, source_feet_i};
+    plan_i[header + 4] = {target_feet_i, source_f, target_f, chain_f};
+    plan_i[header + 5] = {control_f, 0, 0, 0};
+    rec.header = header;
+    plans.push_back(std::move(rec));
+    return index;
+  }
+
+  void clear_plans() {
+    if (staged) throw Error("VulkanRetargeter::clear_plans: a staged batch awaits collect()");
+    wait();
+    plans.clear();
+    plan_f.clear();
+    plan_i.clear();
+    uploaded_f = uploaded_i = 0;
+  }
+
+  // Copies the plan tables added since the last upload (all of them when a buffer had to grow).
+  void upload_plans() {
+    const VkDeviceSize fbytes = plan_f.size() * sizeof(glm::vec4), ibytes = plan_i.size() * sizeof(glm::ivec4);
+    if (reserve(0, fbytes)) uploaded_f = 0;
+    if (reserve(1, ibytes)) uploaded_i = 0;
+    if (uploaded_f < plan_f.size()) {
+      std::memcpy(static_cast<glm::vec4*>(buffers[0].buffer.data()) + uploaded_f, plan_f.data() + uploaded_f,
+                  (plan_f.size() - uploaded_f) * sizeof(glm::vec4));
+      buffers[0].buffer.flush(uploaded_f * sizeof(glm::vec4), (plan_f.size() - uploaded_f) * sizeof(glm::vec4));
+      uploaded_f = plan_f.size();
+    }
+    if (uploaded_i < plan_i.size()) {
+      std::memcpy(static_cast<glm::ivec4*>(buffers[1].buffer.data()) + uploaded_i, plan_i.data() + uploaded_i,
+                  (plan_i.size() - uploaded_i) * sizeof(glm::ivec4));
+      buffers[1].buffer.flush(uploaded_i * sizeof(glm::ivec4), (plan_i.size() - uploaded_i) * sizeof(glm::ivec4));
+      uploaded_i = plan_i.size();
+    }
+  }
+
+  // Grows buffer `b` to hold `bytes` (contents lost when it grows); true when it was recreated.
+  bool reserve(int b, VkDeviceSize bytes) {
+    if (!buffers[b].reserve(device, ctx, bytes)) return false;
+    descriptors_dirty = true;  // stays set until written, even if a later reserve throws
+    return true;
+  }
+
+  // ---- runs ----
+
+  struct Resolved {
+    int plan, first, count;
+    const DenseClip* source;
+  };
+
+  DenseClip output_for(const Resolved& r) const {
+    const RetargetPlan& p = plans[r.plan].plan;
+    DenseClip out;
+    out.frames = r.count;
+    out.joints = p.target_joints;
+    out.times.assign(r.source->times.begin() + r.first, r.source->times.begin() + r.first + r.count);
+    out.local.resize(static_cast<size_t>(r.count) * p.target_joints);
+    out.ancestor_world.assign(r.count, p.target_ancestor[0]);
+    return out;
+  }
+
+  void run_cpu(const Resolved& r, DenseClip& out) const {
+    const PlanRecord& rec = plans[r.plan];
+    const int nt = rec.plan.target_joints;
+    int workers = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+    workers = std::max(1, std::min(workers, r.count / 16 + 1));
+    auto work = [&](int w) {
+      FrameScratch scratch;
+      scratch.reserve(rec.plan);
+      for (int f = w; f < r.count; f += workers)
+        retarget_frame(rec.plan, rec.settings, r.source->frame(r.first + f), r.source->ancestor_world[r.first + f],
+                       {out.local.data() + static_cast<size_t>(f) * nt, static_cast<size_t>(nt)}, scratch);
+    };
+    if (workers == 1) {
+      work(0);
+      return;
+    }
+    std::vector<std::thread> pool;
+    for (int w = 0; w < workers; ++w) pool.emplace_back(work, w);
+    for (auto& t : pool) t.join();
+  }
+
+  // A validated batch: outputs allocated, GPU jobs grouped into submissions.
+  struct Batch {
+    std::vector<Resolved> resolved;
+    std::vector<DenseClip> out;
+    std::vector<size_t> cpu_jobs;
+    std::vector<std::vector<size_t>> chunks;  // GPU jobs per submission
+  };
+
+  Batch make_batch(const std::vector<Job>& jobs) {
+    stats = RunStats{};
+    stats.jobs = static_cast<int>(jobs.size());
+    Batch batch;
+    std::vector<Resolved>& resolved = batch.resolved;
+    resolved.reserve(jobs.size());
+    for (size_t k = 0; k < jobs.size(); ++k) {
+      const Job& j = jobs[k];
+      const std::string where = "job " + std::to_string(k) + ": ";
+      if (j.plan < 0 || j.plan >= static_cast<int>(plans.size())) throw Error(where + "unknown plan " + std::to_string(j.plan));
+      if (!j.source) throw Error(where + "no source clip");
+      const DenseClip& s = *j.source;
+      const RetargetPlan& p = plans[j.plan].plan;
+      if (s.joints != p.source_joints)
+        throw Error(where + "source clip has " + std::to_string(s.joints) + " joints, the plan's source has " +
+                    std::to_string(p.source_joints));
+      if (s.local.size() != static_cast<size_t>(s.frames) * s.joints || s.ancestor_world.size() != static_cast<size_t>(s.frames) ||
+          s.times.size() != static_cast<size_t>(s.frames))
+        throw Error(where + "source clip arrays do not match its " + std::to_string(s.frames) + " frames");
+      const int count = j.frame_count < 0 ? s.frames - j.first_frame : j.frame_count;
+      if (j.first_frame < 0 || count < 0 || j.first_frame + count > s.frames)
+        throw Error(where + "frames [" + std::to_string(j.first_frame) + ", " + std::to_string(j.first_frame + count) +
+                    ") outside the clip's " + std::to_string(s.frames));
+      resolved.push_back({j.plan, j.first_frame, count, j.source});
+    }
+    batch.out.resize(resolved.size());
+    for (size_t k = 0; k < resolved.size(); ++k) batch.out[k] = output_for(resolved[k]);
+
+    std::vector<size_t> gpu_jobs;
+    for (size_t k = 0; k < resolved.size(); ++k) {
+      if (resolved[k].count == 0) continue;
+      (plans[resolved[k].plan].gpu ? gpu_jobs : batch.cpu_jobs).push_back(k);
+    }
+    stats.gpu_jobs = static_cast<int>(gpu_jobs.size());
+    stats.cpu_jobs = static_cast<int>(batch.cpu_jobs.size());
+    std::map<int, int> cpu_plans;  // plan -> jobs
+    for (size_t k : batch.cpu_jobs) ++cpu_plans[resolved[k].plan];
+    for (const auto& [plan, count] : cpu_plans)
+      say(std::to_string(count) + (count == 1 ? " job" : " jobs") + " of plan " + std::to_string(plan) +
+          " run on the CPU, not the GPU: " + plans[plan].reason);
+
+    // Submissions: as many GPU jobs per submission as the buffer limits allow.
+    const VkDeviceSize limit = std::min<VkDeviceSize>(ctx.properties().limits.maxStorageBufferRange, VkDeviceSize{1} << 30);
+    VkDeviceSize src_bytes = 0, out_bytes = 0;
+    for (size_t k : gpu_jobs) {
+      const Resolved& r = resolved[k];
+      const VkDeviceSize s = static_cast<VkDeviceSize>(r.count) * r.source->joints * kTransformBytes;
+      const VkDeviceSize o = static_cast<VkDeviceSize>(r.count) * plans[r.plan].plan.target_joints * kTransformBytes;
+      if (s > limit || o > limit)
+        throw Error("job " + std::to_string(k) + ": " + std::to_string(std::max(s, o)) +
+                    " bytes of frames exceed the device's storage buffer range; split the job");
+      if (batch.chunks.empty() || src_bytes + s > limit || out_bytes + o > limit) {
+        batch.chunks.emplace_back();
+        src_bytes = out_bytes = 0;
+      }
+      batch.chunks.back().push_back(k);
+      src_bytes += s;
+      out_bytes += o;
+    }
+    return batch;
+  }
+
+  std::vector<DenseClip> run(const std::vector<Job>& jobs) {
+    if (staged) throw Error("VulkanRetargeter::run: a staged batch awaits collect()");
+    Batch batch = make_batch(jobs);
+    bool cpu_done = false;
+    try {
+      for (const auto& chunk : batch.chunks) {
+        submit_own(stage_chunk(batch.resolved, chunk), 1);
+        const auto t0 = Clock::now();
+        // The CPU-fallback jobs run while the first submission is on the device.
+        if (!cpu_done) run_cpu_jobs(batch.resolved, batch.cpu_jobs, batch.out), cpu_done = true;
+        wait();
+        stats.gpu_ms += ms_since(t0);
+        collect_chunk(batch.resolved, chunk, batch.out);
+      }
+    } catch (...) {
+      try {
+        wait();  // never leave work in flight on buffers the next run may reallocate
+      } catch (...) {
+      }
+      throw;
+    }
+    if (!cpu_done) run_cpu_jobs(batch.resolved, batch.cpu_jobs, batch.out);
+    return std::move(batch.out);
+  }
+
+  // ---- the host records and submits ----
+
+  std::optional<Batch> staged;
+  std::vector<Push> staged_passes;
+
+  void stage(const std::vector<Job>& jobs) {
+    if (staged) throw Error("VulkanRetargeter::stage: the previous staged batch was not collected");
+    wait();
+    Batch batch = make_batch(jobs);
+    if (batch.chunks.size() > 1)
+      throw Error("VulkanRetargeter::stage: the batch needs " + std::to_string(batch.chunks.size()) +
+                  " submissions (storage buffer range); split it or use run()");
+    staged_passes = batch.chunks.empty() ? std::vector<Push>{Push{0, 0, 0, 0}} : stage_chunk(batch.resolved, batch.chunks[0]);
+    staged = std::move(batch);
+  }
+
+  void record(VkCommandBuffer cmd) const {
+    if (!staged) throw Error("VulkanRetargeter::record: nothing staged");
+    record_commands(cmd, staged_passes, 1);
+  }
+
+  std::vector<DenseClip> collect() {
+    if (!staged) throw Error("VulkanRetargeter::collect: nothing staged");
+    Batch batch = std::move(*staged);
+    staged.reset();
+    run_cpu_jobs(batch.resolved, batch.cpu_jobs, batch.out);
+    if (!batch.chunks.empty()) collect_chunk(batch.resolved, batch.chunks[0], batch.out);
+    return std::move(batch.out);
+  }
+
+  void run_cpu_jobs(const std::vector<Resolved>& resolved, const std::vector<size_t>& cpu_jobs, std::vector<DenseClip>& out) {
+    const auto t0 = Clock::now();
+    for (size_t k : cpu_jobs) {
+      run_cpu(resolved[k], out[k]);
+      stats.cpu_frames += resolved[k].count;
+    }
+    stats.cpu_ms += ms_since(t0);
+  }
+
+  // Output base (transforms) of each job of the staged chunk, for collect_chunk().
+  std::vector<VkDeviceSize> out_base;
+
+  // Uploads the plans (when new), the job table and the source frames of one submission; returns
+  // its passes.
+  std::vector<Push> stage_chunk(const std::vector<Resolved>& resolved, const std::vector<size_t>& chunk) {
+    const auto t0 = Clock::now();
+    upload_plans();
+    // Distinct source clips: each uploaded once over the union of its jobs' frame ranges.
+    struct Range {
+      int lo, hi;
+      VkDeviceSize base = 0, anc = 0;  // transforms / matrices
+    };
+    std::map<const DenseClip*, Range> ranges;
+    for (size_t k : chunk) {
+      const Resolved& r = resolved[k];
+      auto [it, fresh] = ranges.try_emplace(r.source, Range{r.first, r.first + r.count});
+      if (!fresh) it->second.lo = std::min(it->second.lo, r.first), it->second.hi = std::max(it->second.hi, r.first + r.count);
+    }
+    VkDeviceSize src_transforms = 0, anc_count = 0;
+    for (auto& [clip, range] : ranges) {
+      range.base = src_transforms;
+      range.anc = anc_count;
+      src_transforms += static_cast<VkDeviceSize>(range.hi - range.lo) * clip->joints;
+      anc_count += static_cast<VkDeviceSize>(range.hi - range.lo);
+    }
+    out_base.clear();
+    VkDeviceSize out_transforms = 0;
+    long long invocations = 0;
+    int stride = 1;
+    std::vector<glm::ivec4> job_table;
+    for (size_t k : chunk) {
+      const Resolved& r = resolved[k];
+      const PlanRecord& rec = plans[r.plan];
+      const Range& range = ranges.at(r.source);
+      const VkDeviceSize src = range.base + static_cast<VkDeviceSize>(r.first - range.lo) * r.source->joints;
+      const VkDeviceSize anc = range.anc + static_cast<VkDeviceSize>(r.first - range.lo);
+      if (src > 0x7fffffff / 3 || out_transforms > 0x7fffffff / 3 || invocations + r.count > 0x7fffffff)
+        throw Error("batch too large for 32-bit shader indices; split it");
+      job_table.push_back(glm::ivec4(rec.header, static_cast<int>(src), static_cast<int>(out_transforms), static_cast<int>(invocations)));
+      job_table.push_back(glm::ivec4(r.count, static_cast<int>(anc), 0, 0));
+      out_base.push_back(out_transforms);
+      out_transforms += static_cast<VkDeviceSize>(r.count) * rec.plan.target_joints;
+      invocations += r.count;
+      stride = std::max(stride, rec.stride);
+      stats.gpu_frames += r.count;
+    }
+    // Passes: the scratch buffer holds `per_pass` invocations' world matrices.
+    const VkDeviceSize per_invocation = static_cast<VkDeviceSize>(stride) * sizeof(glm::mat4);
+    const auto& limits = ctx.properties().limits;
+    VkDeviceSize per_pass = std::max<VkDeviceSize>(kWorkgroupSize, options.scratch_bytes / per_invocation);
+    per_pass = std::min<VkDeviceSize>(per_pass, limits.maxStorageBufferRange / per_invocation);
+    per_pass = std::min<VkDeviceSize>(per_pass, static_cast<VkDeviceSize>(limits.maxComputeWorkGroupCount[0]) * kWorkgroupSize);
+    per_pass = std::max<VkDeviceSize>(kWorkgroupSize, per_pass / kWorkgroupSize * kWorkgroupSize);
+    per_pass = std::min<VkDeviceSize>(per_pass, static_cast<VkDeviceSize>(invocations));
+
+    reserve(2, job_table.size() * sizeof(glm::ivec4));
+    reserve(3, src_transforms * kTransformBytes);
+    reserve(4, anc_count * sizeof(glm::mat4));
+    reserve(5, out_transforms * kTransformBytes);
+    reserve(6, per_pass * per_invocation);
+    if (descriptors_dirty) write_descriptors();
+
+    std::memcpy(buffers[2].buffer.data(), job_table.data(), job_table.size() * sizeof(glm::ivec4));
+    buffers[2].buffer.flush(0, job_table.size() * sizeof(glm::ivec4));
+    auto* src = static_cast<glm::vec4*>(buffers[3].buffer.data());
+    auto* anc = static_cast<glm::mat4*>(buffers[4].buffer.data());
+    for (const auto& [clip, range] : ranges) {
+      glm::vec4* s = src + range.base * 3;
+      for (int f = range.lo; f < range.hi; ++f) {
+        for (const Transform& t : clip->frame(f)) {
+          *s++ = glm::vec4(t.translation, 0.0f);
+          *s++ = q4(t.rotation);
+          *s++ = glm::vec4(t.scale, 0.0f);
+        }
+        anc[range.anc + (f - range.lo)] = clip->ancestor_world[f];
+      }
+    }
+    buffers[3].buffer.flush(0, src_transforms * kTransformBytes);
+    buffers[4].buffer.flush(0, anc_count * sizeof(glm::mat4));
+
+    std::vector<Push> passes;
+    for (long long first = 0; first < invocations; first += static_cast<long long>(per_pass)) {
+      const long long n = std::min<long long>(static_cast<long long>(per_pass), invocations - first);
+      passes.push_back(Push{static_cast<std::int32_t>(chunk.size()), static_cast<std::int32_t>(first), static_cast<std::int32_t>(n),
+                            stride});
+    }
+    stats.passes += static_cast<int>(passes.size());
+    stats.submissions += 1;
+    stats.upload_ms += ms_since(t0);
+    return passes;
+  }
+
+  void collect_chunk(const std::vector<Resolved>& resolved, const std::vector<size_t>& chunk, std::vector<DenseClip>& out) {
+    const auto t0 = Clock::now();
+    const auto* data = static_cast<const glm::vec4*>(buffers[5].buffer.data());
+    VkDeviceSize total = 0;
+    for (size_t c = 0; c < chunk.size(); ++c)
+      total = std::max(total, out_base[c] + static_cast<VkDeviceSize>(resolved[chunk[c]].count) * out[chunk[c]].joints);
+    buffers[5].buffer.invalidate(0, total * kTransformBytes);
+    for (size_t c = 0; c < chunk.size(); ++c) {
+      DenseClip& o = out[chunk[c]];
+      const glm::vec4* v = data + out_base[c] * 3;
+      for (Transform& t : o.local) {
+        t.translation = glm::vec3(v[0]);
+        t.rotation = glm::quat(v[1].w, v[1].x, v[1].y, v[1].z);
+        t.scale = glm::vec3(v[2]);
+        v += 3;
+      }
+    }
+    stats.download_ms += ms_since(t0);
+  }
+};
+
+VulkanRetargeter::VulkanRetargeter(Context& context, RetargeterOptions options)
+    : impl_(std::make_unique<Impl>(context, std::move(options))) {}
+VulkanRetargeter::~VulkanRetargeter() = default;
+
+int VulkanRetargeter::add_plan(const RetargetPlan& plan, const RetargetSettings& settings) { return impl_->add_plan(plan, settings); }
+void VulkanRetargeter::clear_plans() { impl_->clear_plans(); }
+int VulkanRetargeter::plan_count() const { return static_cast<int>(impl_->plans.size()); }
+bool VulkanRetargeter::on_gpu(int plan) const { return impl_->plans.at(static_cast<size_t>(plan)).gpu; }
+const std::string& VulkanRetargeter::fallback_reason(int plan) const { return impl_->plans.at(static_cast<size_t>(plan)).reason; }
+std::vector<DenseClip> VulkanRetargeter::run(const std::vector<Job>& jobs) { return impl_->run(jobs); }
+void VulkanRetargeter::stage(const std::vector<Job>& jobs) { impl_->stage(jobs); }
+void VulkanRetargeter::record(VkCommandBuffer command_buffer) const { impl_->record(command_buffer); }
+std::vector<DenseClip> VulkanRetargeter::collect() { return impl_->collect(); }
+const RunStats& VulkanRetargeter::last_run() const { return impl_->stats; }
+const std::vector<std::string>& VulkanRetargeter::notes() const { return impl_->notes; }
+
+}  // namespace chainshift::gpu
