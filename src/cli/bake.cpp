@@ -1,5 +1,6 @@
 // chainshift bake --source FILE_OR_DIR... --target FILE_OR_DIR... --out DIR [--jobs N] [--shard I/N]
-//                 [--json report.json] [--settings F] [--fps N] [--format glb|gltf|bvh] [rig options]
+//                 [--json report.json] [--settings F] [--fps N] [--format glb|gltf|bvh] [--device cpu|gpu|auto]
+//                 [rig options]
 //
 // Batch retargeting: every clip of every source onto every target, one job per (source, target)
 // pair, jobs on worker threads. A failing job is reported and the others go on; the exit code is 0
@@ -17,6 +18,7 @@
 #include <map>
 #include <memory>
 #include <mutex>
+#include <optional>
 #include <set>
 #include <thread>
 
@@ -25,6 +27,7 @@
 #include "chainshift/io.h"
 #include "chainshift/retarget.h"
 #include "commands.h"
+#include "device.h"
 #include "rig_options.h"
 
 namespace chainshift::cli {
@@ -35,7 +38,7 @@ namespace fs = std::filesystem;
 
 struct BakeArgs {
   std::vector<std::string> sources, targets;
-  std::string out_dir, report, settings, format = "glb", shard;
+  std::string out_dir, report, settings, format = "glb", shard, device = "auto";
   int jobs = 0;
   float fps = -1.0f;  // < 0: not given
   RigArgs source_rig, target_rig;
@@ -162,11 +165,21 @@ struct BakeContext {
   std::mutex gltf_write;  // .gltf outputs of one target share image file names in DIR
 };
 
-void run_job(BakeContext& ctx, const Job& job, JobResult& r) {
+// A job read, matched and compiled: every clip's plan and dense source frames, then its results.
+struct PreparedJob {
+  std::shared_ptr<const Character> target;
+  std::vector<std::string> clip_names;
+  std::vector<RetargetPlan> plans;
+  std::vector<DenseClip> frames, results;
+};
+
+PreparedJob prepare_job(BakeContext& ctx, const Job& job) {
   const BakeArgs& a = ctx.args;
   const Character source = io::load_character(job.source).take();
   const TargetCache::Entry entry = ctx.targets.get(job.target);
   if (!entry.character) throw Error(entry.error);
+  PreparedJob p;
+  p.target = entry.character;
   const Character& target = *entry.character;
   if (source.clips.empty()) throw Error(job.source + ": has no clips to retarget");
 
@@ -176,31 +189,38 @@ void run_job(BakeContext& ctx, const Job& job, JobResult& r) {
   for (const std::string& name : io::settings_chains_unknown_to(ctx.settings, t))
     throw Error(a.settings + ": settings name unknown target chain '" + name + "' (target " + job.target + ")");
   const ChainMapping mapping = match_chains(s, t);
+  for (const Clip& clip : source.clips) {
+    try {
+      p.plans.push_back(compile_plan(s, t, mapping, ctx.settings, &clip));
+    } catch (const Error& e) {
+      throw Error(job.source + " -> " + job.target + ": clip '" + clip.name + "': " + e.what());
+    }
+    p.clip_names.push_back(clip.name);
+    p.frames.push_back(ctx.settings.fps > 0.0f ? sample_dense_at_rate(source.skeleton, clip, ctx.settings.fps)
+                                               : sample_dense(source.skeleton, clip));
+  }
+  return p;
+}
 
+void write_job(BakeContext& ctx, const Job& job, const PreparedJob& p, JobResult& r) {
+  const BakeArgs& a = ctx.args;
+  const Character& target = *p.target;
   const bool bvh = a.format == "bvh";
   std::vector<Clip> baked;
   std::set<std::string> used_names;
   try {
-    for (const Clip& clip : source.clips) {
-      RetargetPlan plan;
-      try {
-        plan = compile_plan(s, t, mapping, ctx.settings, &clip);
-      } catch (const Error& e) {
-        throw Error(job.source + " -> " + job.target + ": clip '" + clip.name + "': " + e.what());
-      }
-      const DenseClip frames = ctx.settings.fps > 0.0f ? sample_dense_at_rate(source.skeleton, clip, ctx.settings.fps)
-                                                       : sample_dense(source.skeleton, clip);
-      const DenseClip result = retarget_clip(plan, ctx.settings, frames, ctx.clip_threads);
+    for (size_t c = 0; c < p.results.size(); ++c) {
+      const std::string& clip_name = p.clip_names[c];
       if (bvh) {
-        std::string name = file_safe(clip.name);
-        for (int k = 2; !used_names.insert(name).second; ++k) name = file_safe(clip.name) + "_" + std::to_string(k);
+        std::string name = file_safe(clip_name);
+        for (int k = 2; !used_names.insert(name).second; ++k) name = file_safe(clip_name) + "_" + std::to_string(k);
         const std::string out = job.output_stem + "__" + name + ".bvh";
-        io::write_bvh(target.skeleton, result, out).take();
+        io::write_bvh(target.skeleton, p.results[c], out).take();
         r.outputs.push_back(out);
-        r.clips.push_back({clip.name, out, frames.frames});
+        r.clips.push_back({clip_name, out, p.frames[c].frames});
       } else {
-        baked.push_back(clip_from_dense(target.skeleton, clip.name, result));
-        r.clips.push_back({clip.name, "", frames.frames});
+        baked.push_back(clip_from_dense(target.skeleton, clip_name, p.results[c]));
+        r.clips.push_back({clip_name, "", p.frames[c].frames});
       }
     }
     if (!bvh) {
@@ -305,32 +325,95 @@ void run_bake(const BakeArgs& a) {
   int workers = a.jobs > 0 ? a.jobs : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
   workers = std::max(1, std::min(workers, static_cast<int>(mine.size())));
   ctx.clip_threads = workers > 1 ? 1 : 0;  // parallel jobs: one thread per job; a single job: all cores
+  const std::unique_ptr<Device> device = Device::open(a.device);
+  std::printf("bake: %zu job%s on %s\n", mine.size(), mine.size() == 1 ? "" : "s", device->description().c_str());
+  std::fflush(stdout);
+  std::set<std::string> device_notes;
 
   std::vector<JobResult> results(mine.size());
   Progress progress(static_cast<int>(mine.size()));
-  std::atomic<size_t> next{0};
-  auto worker = [&] {
-    for (size_t i = next++; i < mine.size(); i = next++) {
-      const auto job_start = std::chrono::steady_clock::now();
-      JobResult& r = results[i];
-      try {
-        run_job(ctx, mine[i], r);
-        r.ok = true;
-      } catch (const std::exception& e) {
-        r.ok = false;
-        r.error = e.what();
-        r.clips.clear();
-      }
-      r.ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - job_start).count();
-      progress.done(mine[i], r);
-    }
+  // Runs fn(i) for i in [first, last) on the workers; an exception fails job i only.
+  auto fail = [&](size_t i, const std::exception& e) {
+    JobResult& r = results[i];
+    r.ok = false;
+    r.error = e.what();
+    r.clips.clear();
   };
-  if (workers == 1) {
-    worker();
-  } else {
+  auto parallel = [&](size_t first, size_t last, const auto& fn) {
+    std::atomic<size_t> next{first};
+    auto worker = [&] {
+      for (size_t i = next++; i < last; i = next++) {
+        try {
+          fn(i);
+        } catch (const std::exception& e) {
+          fail(i, e);
+        }
+      }
+    };
+    const int n = static_cast<int>(std::min<size_t>(static_cast<size_t>(workers), last - first));
+    if (n <= 1) return worker();
     std::vector<std::thread> pool;
-    for (int w = 0; w < workers; ++w) pool.emplace_back(worker);
+    for (int w = 0; w < n; ++w) pool.emplace_back(worker);
     for (auto& th : pool) th.join();
+  };
+  std::vector<std::chrono::steady_clock::time_point> job_start(mine.size());
+  auto finish = [&](size_t i) {
+    JobResult& r = results[i];
+    r.ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - job_start[i]).count();
+    progress.done(mine[i], r);
+  };
+  if (!device->gpu()) {
+    // CPU: each worker reads, retargets and writes one job at a time (memory: one job per worker).
+    parallel(0, mine.size(), [&](size_t i) {
+      job_start[i] = std::chrono::steady_clock::now();
+      try {
+        PreparedJob p = prepare_job(ctx, mine[i]);
+        for (size_t c = 0; c < p.plans.size(); ++c) p.results.push_back(retarget_clip(p.plans[c], ctx.settings, p.frames[c], ctx.clip_threads));
+        write_job(ctx, mine[i], p, results[i]);
+        results[i].ok = true;
+      } catch (const std::exception& e) {
+        fail(i, e);
+      }
+      finish(i);
+    });
+  } else {
+    // GPU: groups of jobs; the workers read and compile a group, the device retargets every clip of
+    // the group in one batch, the workers write it.
+    constexpr size_t kGroup = 64;
+    for (size_t first = 0; first < mine.size(); first += kGroup) {
+      const size_t last = std::min(mine.size(), first + kGroup);
+      std::vector<std::optional<PreparedJob>> prepared(last - first);
+      parallel(first, last, [&](size_t i) {
+        job_start[i] = std::chrono::steady_clock::now();
+        results[i].ok = true;
+        prepared[i - first] = prepare_job(ctx, mine[i]);
+      });
+      std::vector<DeviceWork> work;
+      for (auto& p : prepared)
+        if (p)
+          for (size_t c = 0; c < p->plans.size(); ++c) work.push_back({&p->plans[c], &ctx.settings, &p->frames[c]});
+      try {
+        std::vector<std::string> notes;
+        std::vector<DenseClip> out = device->run(work, 0, &notes);
+        for (const auto& n : notes) device_notes.insert(n);
+        size_t k = 0;
+        for (auto& p : prepared)
+          if (p)
+            for (size_t c = 0; c < p->plans.size(); ++c) p->results.push_back(std::move(out[k++]));
+      } catch (const std::exception& e) {
+        for (size_t i = first; i < last; ++i)
+          if (prepared[i - first]) fail(i, e), prepared[i - first].reset();
+      }
+      parallel(first, last, [&](size_t i) {
+        try {
+          if (prepared[i - first]) write_job(ctx, mine[i], *prepared[i - first], results[i]);
+        } catch (const std::exception& e) {
+          fail(i, e);
+        }
+        prepared[i - first].reset();
+        finish(i);
+      });
+    }
   }
   progress.finish();
 
@@ -340,6 +423,7 @@ void run_bake(const BakeArgs& a) {
   std::printf("bake: %d succeeded, %d failed", succeeded, failed);
   if (shard.count > 1) std::printf(" (shard %d/%d: %zu of %zu jobs)", shard.index, shard.count, mine.size(), all.size());
   std::printf(", %.0f ms\n", total_ms);
+  for (const std::string& n : device_notes) std::printf("note: %s\n", n.c_str());
   std::fflush(stdout);
 
   if (!a.report.empty()) {
@@ -362,6 +446,8 @@ void run_bake(const BakeArgs& a) {
     j["shard"] = {{"index", shard.index}, {"count", shard.count}};
     j["total_jobs"] = all.size();
     j["format"] = a.format;
+    j["device"] = device->description();
+    j["notes"] = std::vector<std::string>(device_notes.begin(), device_notes.end());
     io::write_file_atomically(a.report, j.dump(2) + "\n").take();
   }
   if (failed > 0) throw CLI::RuntimeError(1);
@@ -393,6 +479,9 @@ void register_bake(CLI::App& app) {
   sub->add_option("--fps", a->fps, "Output rate (overrides the settings; 0: the source clip's own frame times)")
       ->check(CLI::NonNegativeNumber);
   sub->add_option("--format", a->format, "Output format: glb (default), gltf or bvh");
+  sub->add_option("--device", a->device,
+                  "Where frames are evaluated: cpu, gpu (the Vulkan backend, any Vulkan device; none is an error; "
+                  "jobs go to the device in batches of 64) or auto (default: a hardware GPU when one exists, else the CPU)");
   a->source_rig.add_to(sub, "-source", "source");
   a->target_rig.add_to(sub, "-target", "target");
   sub->callback([a] { run_bake(*a); });

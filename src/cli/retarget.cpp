@@ -1,5 +1,5 @@
 // chainshift retarget SOURCE TARGET -o OUT [--clip NAME | --all-clips] [--mapping F] [--settings F]
-//                    [--fps N] [--threads N] [--weights ...] [--json] [rig options]
+//                    [--fps N] [--threads N] [--device cpu|gpu|auto] [--weights ...] [--json] [rig options]
 //
 // Loads both characters, matches their chains (or reads a mapping file and uses it as is),
 // retargets the selected source clips onto the target (METHOD §4-§6) and writes the result: a
@@ -20,6 +20,7 @@
 #include "chainshift/io.h"
 #include "chainshift/retarget.h"
 #include "commands.h"
+#include "device.h"
 #include "rig_options.h"
 
 namespace chainshift::cli {
@@ -27,7 +28,7 @@ namespace chainshift::cli {
 namespace {
 
 struct RetargetArgs {
-  std::string source, target, output, clip, mapping, settings, weights;
+  std::string source, target, output, clip, mapping, settings, weights, device = "auto";
   bool all_clips = false;
   bool json = false;
   float fps = -1.0f;  // < 0: not given
@@ -48,7 +49,6 @@ OutputKind output_kind(const std::string& path) {
 struct ClipResult {
   std::string name;
   int frames = 0;
-  double ms = 0.0;
 };
 
 void run_retarget(const RetargetArgs& a) {
@@ -111,32 +111,44 @@ void run_retarget(const RetargetArgs& a) {
            std::to_string(p.confidence) + ")");
   }
 
-  std::vector<Clip> baked;
-  DenseClip bvh_frames;
-  std::vector<ClipResult> results;
-  for (const Clip* clip : clips) {
-    const auto start = std::chrono::steady_clock::now();
-    RetargetPlan plan;
+  // Plans and source frames of every clip, then one run on the device (on the GPU: one batch).
+  const auto start = std::chrono::steady_clock::now();
+  const std::unique_ptr<Device> device = Device::open(a.device);
+  const double device_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
+  std::vector<RetargetPlan> plans(clips.size());
+  std::vector<DenseClip> frames(clips.size());
+  std::vector<DeviceWork> work(clips.size());
+  for (size_t c = 0; c < clips.size(); ++c) {
+    const Clip* clip = clips[c];
     try {
-      plan = compile_plan(s, t, mapping, settings, clip);
+      plans[c] = compile_plan(s, t, mapping, settings, clip);
     } catch (const Error& e) {
       throw Error(a.source + " -> " + a.target + ": clip '" + clip->name + "': " + e.what());
     }
-    for (const auto& n : plan.notes) note(n);
-    const DenseClip frames =
-        settings.fps > 0.0f ? sample_dense_at_rate(source.skeleton, *clip, settings.fps) : sample_dense(source.skeleton, *clip);
-    DenseClip result = retarget_clip(plan, settings, frames, a.threads);
+    for (const auto& n : plans[c].notes) note(n);
+    frames[c] = settings.fps > 0.0f ? sample_dense_at_rate(source.skeleton, *clip, settings.fps) : sample_dense(source.skeleton, *clip);
+    work[c] = {&plans[c], &settings, &frames[c]};
+  }
+  const auto run_start = std::chrono::steady_clock::now();
+  std::vector<std::string> device_notes;
+  std::vector<DenseClip> results_frames = device->run(work, a.threads, &device_notes);
+  const double run_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - run_start).count();
+  for (const auto& n : device_notes) note(n);
+
+  std::vector<Clip> baked;
+  DenseClip bvh_frames;
+  std::vector<ClipResult> results;
+  for (size_t c = 0; c < clips.size(); ++c) {
+    const Clip* clip = clips[c];
     if (kind == OutputKind::kGltf) {
       if (target.find_clip(clip->name) >= 0)
         note(a.target + " already has a clip named '" + clip->name + "': the output has two of that name");
-      baked.push_back(clip_from_dense(target.skeleton, clip->name, result));
+      baked.push_back(clip_from_dense(target.skeleton, clip->name, results_frames[c]));
     } else {
-      bvh_frames = std::move(result);
+      bvh_frames = std::move(results_frames[c]);
     }
-    const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
-    results.push_back({clip->name, frames.frames, ms});
+    results.push_back({clip->name, frames[c].frames});
   }
-
   if (kind == OutputKind::kGltf)
     io::write_gltf(target, baked, a.output).take();
   else
@@ -155,7 +167,10 @@ void run_retarget(const RetargetArgs& a) {
                               {"score", p.score},
                               {"confidence", p.confidence}});
     j["clips"] = nlohmann::json::array();
-    for (const ClipResult& r : results) j["clips"].push_back({{"name", r.name}, {"frames", r.frames}, {"ms", r.ms}});
+    for (const ClipResult& r : results) j["clips"].push_back({{"name", r.name}, {"frames", r.frames}});
+    j["retarget_ms"] = run_ms;  // every clip, on the device (one batch on the GPU)
+    j["device"] = device->description();
+    j["device_ms"] = device_ms;
     j["notes"] = notes;
     std::cout << j.dump(2) << "\n";
     return;
@@ -167,7 +182,12 @@ void run_retarget(const RetargetArgs& a) {
     std::printf("  %-24s <- %-24s %6.3f %6.3f\n", t.armature.chains[p.target_chain].name.c_str(),
                 p.source_chain >= 0 ? s.armature.chains[p.source_chain].name.c_str() : "-", p.score,
                 p.source_chain >= 0 ? p.confidence : 0.0f);
-  for (const ClipResult& r : results) std::printf("clip %-28s %6d frames %10.1f ms\n", r.name.c_str(), r.frames, r.ms);
+  long long total_frames = 0;
+  for (const ClipResult& r : results) {
+    std::printf("clip %-28s %6d frames\n", r.name.c_str(), r.frames);
+    total_frames += r.frames;
+  }
+  std::printf("retargeted %lld frames in %.1f ms on %s\n", total_frames, run_ms, device->description().c_str());
   std::printf("written to %s\n", a.output.c_str());
   for (const auto& n : notes) std::printf("note: %s\n", n.c_str());
 }
@@ -192,7 +212,10 @@ void register_retarget(CLI::App& app) {
       ->check(CLI::NonNegativeNumber);
   sub->add_option("--threads", a->threads, "Threads over frames (0: all cores)")->check(CLI::NonNegativeNumber);
   sub->add_option("--weights", a->weights, "Matching weights root=..,end=..,dir=..,median=..,name=..,min=..");
-  sub->add_flag("--json", a->json, "Print one JSON object: mapping, clips, notes");
+  sub->add_option("--device", a->device,
+                  "Where frames are evaluated: cpu, gpu (the Vulkan backend on any Vulkan device, lavapipe included; "
+                  "none is an error) or auto (default: a hardware GPU when one exists, else the CPU; says which)");
+  sub->add_flag("--json", a->json, "Print one JSON object: mapping, clips, device, notes");
   a->source_rig.add_to(sub, "-source", "source");
   a->target_rig.add_to(sub, "-target", "target");
   sub->callback([a] { run_retarget(*a); });
