@@ -8,30 +8,33 @@
 // (PlanWriter); all reads are whole vec4 / ivec4 values (lavapipe scalarises per-lane loads).
 #version 450
 
-layout(local_size_x = 64) in;
+// One workgroup covers frames of one job only, so the job, its plan and every loop bound are uniform
+// across the workgroup: lavapipe then reads the plan tables with scalar loads and indexes the
+// private arrays below without gathers.
+layout(local_size_x = 32) in;
 
 // Plan tables of every plan, concatenated. A plan is addressed by its header in plan_i.
 layout(std430, set = 0, binding = 0) readonly buffer PlanF { vec4 plan_f[]; };
 layout(std430, set = 0, binding = 1) readonly buffer PlanI { ivec4 plan_i[]; };
-// Two ivec4 per job: (plan header, source transform base, output transform base, first invocation),
+// Two ivec4 per job: (plan header, source transform base, output transform base, first workgroup),
 // (frame count, source ancestor base, 0, 0).
 layout(std430, set = 0, binding = 2) readonly buffer Jobs { ivec4 jobs[]; };
 // Source local T, R, S per joint per frame: three vec4 each.
 layout(std430, set = 0, binding = 3) readonly buffer SourceLocal { vec4 source_local[]; };
 layout(std430, set = 0, binding = 4) readonly buffer SourceAncestor { mat4 source_ancestor[]; };
 // Target local T, R, S per joint per frame: three vec4 each.
-layout(std430, set = 0, binding = 5) buffer TargetLocal { vec4 out_local[]; };
-// Per-invocation world matrices: source joints, then target joints.
-layout(std430, set = 0, binding = 6) buffer Scratch { mat4 scratch[]; };
+layout(std430, set = 0, binding = 5) writeonly buffer TargetLocal { vec4 out_local[]; };
 
 layout(push_constant) uniform Push {
   int job_count;
-  int first_invocation;    // of this pass
-  int invocation_count;    // in this pass
-  int scratch_stride;      // mat4 per invocation
+  int first_group;  // of this pass
+  int group_count;  // in this pass
+  int unused;
 } pc;
 
-const int kMaxChainNodes = 32;  // must equal kMaxChainNodes in src/gpu/retargeter.cpp
+// These must equal the constants of the same names in src/gpu/retargeter.cpp.
+const int kMaxChainNodes = 32;
+const int kMaxJoints = 128;  // per character
 
 // ---- quaternion and matrix helpers (glm semantics) ----
 
@@ -106,6 +109,13 @@ vec4 rot_of(mat4 m) {
 
 vec3 pos_of(mat4 m) { return m[3].xyz; }
 
+// a * b for affine matrices (last row 0 0 0 1, as every transform here is): 36 multiply-adds
+// instead of 64; the same sums as the full product, whose extra terms are exact zeros.
+mat4 affine_mul(mat4 a, mat4 b) {
+  const mat3 l = mat3(a);
+  return mat4(vec4(l * b[0].xyz, 0.0), vec4(l * b[1].xyz, 0.0), vec4(l * b[2].xyz, 0.0), vec4(l * b[3].xyz + a[3].xyz, 1.0));
+}
+
 bool finite(float x) { return !isnan(x) && !isinf(x); }
 
 // shortest_arc() of ik.cpp.
@@ -144,24 +154,23 @@ int packed_int(int base, int k) { return plan_i[base + (k >> 2)][k & 3]; }
 
 // ---- per-invocation state ----
 
-int g_source_base;  // scratch index of source world 0
-int g_target_base;  // scratch index of target world 0
-int g_out;          // out_local index of target joint 0 (vec4 units)
-int g_target_i;     // plan_i index of target joint 0 (two ivec4 per joint)
-int g_target_f;     // plan_f index of target joint 0 (five vec4 per joint)
+mat4 sw[kMaxJoints];  // source world
+mat4 tw[kMaxJoints];  // target world
+// Target local T, R, S, written to out_local once at the end.
+vec3 lt[kMaxJoints];
+vec4 lr[kMaxJoints];
+vec3 ls[kMaxJoints];
+int g_target_i;  // plan_i index of target joint 0 (two ivec4 per joint)
 mat4 g_target_ancestor;
 
-mat4 target_world(int j) { return scratch[g_target_base + j]; }
+mat4 target_world(int j) { return tw[j]; }
 
 mat4 parent_world(int j) {
   const int p = plan_i[g_target_i + 2 * j].x;
-  return p >= 0 ? scratch[g_target_base + p] : g_target_ancestor;
+  return p >= 0 ? tw[p] : g_target_ancestor;
 }
 
-mat4 out_matrix(int j) {
-  const int o = g_out + 3 * j;
-  return trs_matrix(out_local[o].xyz, out_local[o + 1], out_local[o + 2].xyz);
-}
+mat4 out_matrix(int j) { return trs_matrix(lt[j], lr[j], ls[j]); }
 
 // refresh_below(): every descendant of `from` (preorder interval), parents first.
 void refresh_below(int from) {
@@ -171,15 +180,14 @@ void refresh_below(int from) {
   for (int j = from + 1; j <= last; ++j) {
     const ivec4 aj = plan_i[g_target_i + 2 * j];
     if (aj.w <= pre || aj.w > pre_end) continue;
-    scratch[g_target_base + j] = scratch[g_target_base + aj.x] * out_matrix(j);
+    tw[j] = affine_mul(tw[aj.x], out_matrix(j));
   }
 }
 
 void write_out(int j, vec3 t, vec4 r, vec3 s) {
-  const int o = g_out + 3 * j;
-  out_local[o] = vec4(t, 0.0);
-  out_local[o + 1] = r;
-  out_local[o + 2] = vec4(s, 0.0);
+  lt[j] = t;
+  lr[j] = r;
+  ls[j] = s;
 }
 
 void follow_controls(int control_i, int control_f, int control_count) {
@@ -188,32 +196,34 @@ void follow_controls(int control_i, int control_f, int control_count) {
     const int joint = ci.x, limb = ci.y;
     const int f = control_f + 4 * c;
     const mat4 rest_relative = mat4(plan_f[f], plan_f[f + 1], plan_f[f + 2], plan_f[f + 3]);
-    const mat4 want = target_world(limb) * rest_relative;
+    const mat4 want = affine_mul(target_world(limb), rest_relative);
     const mat4 pw = parent_world(joint);
     vec3 t, s;
     vec4 r;
-    from_matrix(inverse(pw) * want, t, r, s);
+    from_matrix(affine_mul(inverse(pw), want), t, r, s);
     write_out(joint, t, r, s);
-    scratch[g_target_base + joint] = pw * trs_matrix(t, r, s);
+    tw[joint] = affine_mul(pw, trs_matrix(t, r, s));
     refresh_below(joint);
   }
 }
 
 void main() {
-  const int g = int(gl_GlobalInvocationID.x);
-  if (g >= pc.invocation_count) return;
-  const int invocation = pc.first_invocation + g;
-  // The job holding this invocation: the last job whose first invocation is <= it.
+  if (int(gl_WorkGroupID.x) >= pc.group_count) return;
+  const int group = pc.first_group + int(gl_WorkGroupID.x);
+  // The job holding this workgroup: the last job whose first workgroup is <= it (uniform).
   int lo = 0, hi = pc.job_count - 1;
   while (lo < hi) {
     const int mid = (lo + hi + 1) >> 1;
-    if (jobs[2 * mid].w <= invocation) lo = mid;
+    if (jobs[2 * mid].w <= group) lo = mid;
     else hi = mid - 1;
   }
   const ivec4 job = jobs[2 * lo];
   const ivec4 job2 = jobs[2 * lo + 1];
-  const int frame = invocation - job.w;
-  if (frame < 0 || frame >= job2.x) return;
+  // Lanes past the job's last frame evaluate its last frame and write nothing, so every lane runs
+  // the same loops.
+  const int own_frame = (group - job.w) * int(gl_WorkGroupSize.x) + int(gl_LocalInvocationID.x);
+  const bool writes = own_frame < job2.x;
+  const int frame = min(own_frame, job2.x - 1);
 
   // Plan header (see PlanWriter in retargeter.cpp).
   const int header = job.x;
@@ -230,9 +240,9 @@ void main() {
   const int chain_count = h1.y, control_count = h1.z, source_feet_count = h1.w;
   const int target_feet_count = h2.x, fh = h2.y, source_i = h2.z;
   g_target_i = h2.w;
+  const int target_f = h4.z;
   const int chain_i = h3.x, control_i = h3.y, ik_joint_i = h3.z, source_feet_i = h3.w;
   const int target_feet_i = h4.x, source_f = h4.y, chain_f = h4.w;
-  g_target_f = h4.z;
   const int control_f = h5.x;
 
   const vec4 M = plan_f[fh];
@@ -250,9 +260,6 @@ void main() {
   const vec3 source_up = f5.xyz, target_up = f6.xyz;
   const float horizontal_scale = f5.w, vertical_scale = f6.w;
 
-  g_source_base = g * pc.scratch_stride;
-  g_target_base = g_source_base + ns;
-  g_out = job.z * 3 + frame * nt * 3;
   const int src = job.y * 3 + frame * ns * 3;
 
   // Source FK.
@@ -261,38 +268,38 @@ void main() {
     const int p = plan_i[source_i + j].x;
     const int o = src + 3 * j;
     const mat4 local = trs_matrix(source_local[o].xyz, source_local[o + 1], source_local[o + 2].xyz);
-    scratch[g_source_base + j] = (p >= 0 ? scratch[g_source_base + p] : source_anc) * local;
+    sw[j] = affine_mul(p >= 0 ? sw[p] : source_anc, local);
   }
 
   // Imitation with target FK; the root (pelvis translation) first.
   for (int j = 0; j < nt; ++j) {
-    const int tf = g_target_f + 5 * j;
+    const int tf = target_f + 5 * j;
     vec3 t = plan_f[tf].xyz;
     vec4 r = plan_f[tf + 1];
     const vec3 s = plan_f[tf + 2].xyz;
     const ivec4 ti = plan_i[g_target_i + 2 * j];  // parent, driver, chord_to, preorder
-    const mat4 pw = ti.x >= 0 ? scratch[g_target_base + ti.x] : g_target_ancestor;
+    const mat4 pw = ti.x >= 0 ? tw[ti.x] : g_target_ancestor;
     const int d = ti.y;
     if (d >= 0) {
-      const mat4 swd = scratch[g_source_base + d];
+      const mat4 swd = sw[d];
       const vec4 sf = plan_f[source_f + 2 * d];  // bind inverse
       vec4 delta = qmul(rot_of(swd), sf);
       const int c = ti.z;
       if (c >= 0) {
         const vec3 chord_rest = plan_f[tf + 3].xyz;
-        delta = qmul(shortest_arc(qrot(delta, chord_rest), pos_of(scratch[g_source_base + c]) - pos_of(swd)), delta);
+        delta = qmul(shortest_arc(qrot(delta, chord_rest), pos_of(sw[c]) - pos_of(swd)), delta);
       }
       const vec4 world_rotation = qmul(qmul(M, delta), plan_f[tf + 4]);
       r = qnormalize(qmul(qinv(rot_of(pw)), world_rotation));
       const int sp = plan_i[source_i + d].x;
       if (same_rig && sp >= 0) {
         const vec3 offset = source_local[src + 3 * d].xyz - plan_f[source_f + 2 * d + 1].xyz;
-        const vec3 world_offset = mat3(scratch[g_source_base + sp]) * offset;
+        const vec3 world_offset = mat3(sw[sp]) * offset;
         t += inverse(mat3(pw)) * (qrot(M, world_offset) * height_ratio);
       }
     }
     if (j == target_pelvis) {
-      const vec3 ps = pos_of(scratch[g_source_base + source_pelvis]);
+      const vec3 ps = pos_of(sw[source_pelvis]);
       vec3 disp = ps - source_pelvis_rest;
       disp -= source_up * dot(disp, source_up);
       const float h = dot(ps, source_up) - source_floor;
@@ -302,7 +309,7 @@ void main() {
       t = (inverse(pw) * vec4(p, 1.0)).xyz;
     }
     write_out(j, t, r, s);
-    scratch[g_target_base + j] = pw * trs_matrix(t, r, s);
+    tw[j] = affine_mul(pw, trs_matrix(t, r, s));
   }
 
   // Foot contact: controls first (the robot's feet are controls), then the pelvis moves vertically.
@@ -310,15 +317,14 @@ void main() {
     follow_controls(control_i, control_f, control_count);
     float s_low = 3.4e38, t_low = 3.4e38;
     for (int k = 0; k < source_feet_count; ++k)
-      s_low = min(s_low, dot(pos_of(scratch[g_source_base + packed_int(source_feet_i, k)]), source_up));
+      s_low = min(s_low, dot(pos_of(sw[packed_int(source_feet_i, k)]), source_up));
     for (int k = 0; k < target_feet_count; ++k)
       t_low = min(t_low, dot(pos_of(target_world(packed_int(target_feet_i, k))), target_up));
     const float want = target_floor + (s_low - source_floor) * pelvis_ratio * vertical_scale;
     const mat4 pw = parent_world(target_pelvis);
     const vec3 shift = target_up * (want - t_low);
-    const int o = g_out + 3 * target_pelvis;
-    out_local[o] = vec4(out_local[o].xyz + (inverse(pw) * vec4(shift, 0.0)).xyz, 0.0);
-    scratch[g_target_base + target_pelvis] = pw * out_matrix(target_pelvis);
+    lt[target_pelvis] += (inverse(pw) * vec4(shift, 0.0)).xyz;
+    tw[target_pelvis] = affine_mul(pw, out_matrix(target_pelvis));
     refresh_below(target_pelvis);
   }
 
@@ -340,7 +346,7 @@ void main() {
       virtual_rest_relative = mat4(plan_f[f], plan_f[f + 1], plan_f[f + 2], plan_f[f + 3]);
     }
     const vec3 rt = pos_of(target_world(packed_int(ik_joint_i, first)));
-    const vec3 ts = pos_of(scratch[g_source_base + ca.w]), rs = pos_of(scratch[g_source_base + ca.z]);
+    const vec3 ts = pos_of(sw[ca.w]), rs = pos_of(sw[ca.z]);
     const float k = 1.0 + fa.w * (fa.x - 1.0);
     vec3 goal;
     if (anchor == 1) {
@@ -356,7 +362,7 @@ void main() {
     }
     for (int q = 0; q < n; ++q) {
       const int jq = packed_int(ik_joint_i, first + q);
-      points[q] = (q == n - 1 && virtual_limb >= 0) ? pos_of(target_world(virtual_limb) * virtual_rest_relative)
+      points[q] = (q == n - 1 && virtual_limb >= 0) ? affine_mul(target_world(virtual_limb), virtual_rest_relative)[3].xyz
                                                     : pos_of(target_world(jq));
     }
     for (int q = 0; q + 1 < n; ++q) lengths[q] = length(points[q + 1] - points[q]);
@@ -394,20 +400,27 @@ void main() {
       const int j = packed_int(ik_joint_i, first + q);
       const int jn = packed_int(ik_joint_i, first + q + 1);
       const mat4 tj = target_world(j);
-      const vec3 next = (q + 1 == n - 1 && virtual_limb >= 0) ? pos_of(target_world(virtual_limb) * virtual_rest_relative)
+      const vec3 next = (q + 1 == n - 1 && virtual_limb >= 0) ? affine_mul(target_world(virtual_limb), virtual_rest_relative)[3].xyz
                                                               : pos_of(target_world(jn));
       const vec3 current = next - pos_of(tj);
       const vec3 wanted = points[q + 1] - points[q];
       if (length(current) < 1e-12 || length(wanted) < 1e-12) continue;
       const vec4 swing = shortest_arc(current, wanted);
       const mat4 pw = parent_world(j);
-      const int o = g_out + 3 * j;
-      out_local[o + 1] = qnormalize(qmul(qmul(qinv(rot_of(pw)), swing), rot_of(tj)));
-      scratch[g_target_base + j] = pw * out_matrix(j);
+      lr[j] = qnormalize(qmul(qmul(qinv(rot_of(pw)), swing), rot_of(tj)));
+      tw[j] = affine_mul(pw, out_matrix(j));
       refresh_below(j);
     }
   }
 
   // Control joints follow their limbs rigidly.
   follow_controls(control_i, control_f, control_count);
+
+  if (!writes) return;
+  const int o = job.z * 3 + frame * nt * 3;
+  for (int j = 0; j < nt; ++j) {
+    out_local[o + 3 * j] = vec4(lt[j], 0.0);
+    out_local[o + 3 * j + 1] = lr[j];
+    out_local[o + 3 * j + 2] = vec4(ls[j], 0.0);
+  }
 }

@@ -109,10 +109,21 @@ struct Job {
   int frame_count = -1;
 };
 
+// A range of the host's storage buffer (created on the context's device with
+// VK_BUFFER_USAGE_STORAGE_BUFFER_BIT) that receives a staged batch's outputs: for each job in order,
+// each frame, each target joint, three vec4 (std430): (translation, 0), rotation (x, y, z, w),
+// (scale, 0). `offset` is a multiple of minStorageBufferOffsetAlignment; `size` at least
+// output_bytes(jobs), or VK_WHOLE_SIZE.
+struct HostOutput {
+  VkBuffer buffer = VK_NULL_HANDLE;
+  VkDeviceSize offset = 0;
+  VkDeviceSize size = VK_WHOLE_SIZE;
+};
+
 struct RetargeterOptions {
-  // Upper bound of the per-invocation world-matrix scratch buffer; a batch with more frames runs in
-  // several passes within the same submission.
-  std::size_t scratch_bytes = std::size_t{64} << 20;
+  // Workgroups (of 32 frames of one job) per dispatch; 0: the device's limit. A batch with more
+  // runs in several dispatches of the same submission.
+  int max_groups_per_pass = 0;
   // Receives the messages a user must see (CPU fallback of a plan). Default: print to stderr.
   std::function<void(const std::string&)> log;
 };
@@ -141,8 +152,8 @@ class VulkanRetargeter {
   // Copies the plan and resolves `settings` per chain (IK mode, solver, iterations, tolerance, d,
   // anchor; root-motion options) exactly as retarget_frame() does; uploads the tables. Returns the
   // plan's index for Job::plan. A plan the shader cannot run (a CCD or Jacobian chain with IK on, an
-  // IK chain longer than 32 nodes, a loop budget over lavapipe's per-invocation limit) is kept for
-  // the CPU: on_gpu() is false and the log says why.
+  // IK chain longer than 32 nodes, a character over 128 joints, a loop budget over lavapipe's
+  // per-invocation limit) is kept for the CPU: on_gpu() is false and the log says why.
   int add_plan(const RetargetPlan& plan, const RetargetSettings& settings);
   // Forgets every plan (indices start at 0 again) and their tables; a long bake calls it between
   // batches so the tables do not grow without bound. An error while a staged batch awaits collect().
@@ -168,6 +179,12 @@ class VulkanRetargeter {
   void stage(const std::vector<Job>& jobs);
   void record(VkCommandBuffer command_buffer) const;
   std::vector<DenseClip> collect();
+  // The same with the outputs written straight into a host's buffer (a renderer's pose buffer), no
+  // read-back: collect() then returns nothing. Every job must run on the GPU (an Error otherwise).
+  // record() ends with a barrier from the compute writes to every later command and host reads.
+  void stage(const std::vector<Job>& jobs, const HostOutput& output);
+  // Bytes the outputs of `jobs` take in a HostOutput (layout there).
+  VkDeviceSize output_bytes(const std::vector<Job>& jobs) const;
 
   const RunStats& last_run() const;
   // Everything said so far through the log (fallback reasons), oldest first.

@@ -21,9 +21,10 @@ namespace chainshift::gpu {
 namespace {
 
 constexpr int kMaxChainNodes = 32;          // local arrays in the shader (kMaxChainNodes there)
-constexpr int kWorkgroupSize = 64;          // local_size_x in the shader
+constexpr int kMaxJoints = 128;             // per character: the shader's private arrays (kMaxJoints there)
+constexpr int kWorkgroupSize = 32;          // local_size_x in the shader
 constexpr long long kLoopBudget = 16384;    // loop iterations per invocation; lavapipe stops at 65535
-constexpr int kBindings = 7;
+constexpr int kBindings = 6;
 constexpr VkDeviceSize kTransformBytes = 3 * sizeof(glm::vec4);
 
 using Clock = std::chrono::steady_clock;
@@ -32,7 +33,7 @@ double ms_since(Clock::time_point t0) { return std::chrono::duration<double, std
 glm::vec4 q4(const glm::quat& q) { return {q.x, q.y, q.z, q.w}; }
 
 struct Push {
-  std::int32_t job_count, first_invocation, invocation_count, scratch_stride;
+  std::int32_t job_count, first_group, group_count, unused;
 };
 
 // Preorder numbers and the largest joint index of each subtree, for the shader's refresh_below().
@@ -154,7 +155,6 @@ struct VulkanRetargeter::Impl {
     bool gpu = false;
     std::string reason;
     int header = 0;  // plan_i index of the header
-    int stride = 0;  // mat4 scratch per invocation
   };
   std::vector<PlanRecord> plans;
   std::vector<glm::vec4> plan_f;
@@ -173,7 +173,7 @@ struct VulkanRetargeter::Impl {
   FenceHandle fence;
   bool in_flight = false;  // submitted and not yet waited for
 
-  // Bindings 0..6: plan_f, plan_i, jobs, source local, source ancestor, target local, scratch.
+  // Bindings 0..5: plan_f, plan_i, jobs, source local, source ancestor, target local.
   GrowingBuffer buffers[kBindings];
   bool descriptors_dirty = true;
 
@@ -287,11 +287,16 @@ struct VulkanRetargeter::Impl {
     fence = FenceHandle(device, f);
   }
 
+  // The host's output range while a batch staged with one is pending (binding 5 points there).
+  std::optional<HostOutput> host_output;
+  VkDeviceSize host_output_bytes = 0;
+
   void write_descriptors() {
     VkDescriptorBufferInfo infos[kBindings];
     VkWriteDescriptorSet writes[kBindings];
     for (int b = 0; b < kBindings; ++b) {
       infos[b] = {buffers[b].buffer.buffer(), 0, VK_WHOLE_SIZE};
+      if (b == 5 && host_output) infos[b] = {host_output->buffer, host_output->offset, host_output_bytes};
       writes[b] = vk_struct<VkWriteDescriptorSet>(VK_STRUCTURE_TYPE_WRITE_DESCRIPTOR_SET);
       writes[b].dstSet = set;
       writes[b].dstBinding = static_cast<std::uint32_t>(b);
@@ -309,26 +314,24 @@ struct VulkanRetargeter::Impl {
     wait();
   }
 
-  // Records the pipeline, one dispatch per pass (a barrier between passes: they share the scratch
-  // buffer) and a final barrier that makes the outputs visible to the host.
-  void record_commands(VkCommandBuffer cmd, const std::vector<Push>& passes, int groups_of_empty) const {
+  // Records the pipeline, one dispatch per pass (passes write disjoint outputs: no barrier between
+  // them) and a final barrier that makes the outputs visible to the host.
+  void record_commands(VkCommandBuffer cmd, const std::vector<Push>& passes, int groups_of_empty, bool to_host_buffer = false) const {
     vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, pipeline.get());
     vkCmdBindDescriptorSets(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, pipeline_layout.get(), 0, 1, &set, 0, nullptr);
-    for (size_t k = 0; k < passes.size(); ++k) {
-      if (k > 0) {
-        auto mb = vk_struct<VkMemoryBarrier>(VK_STRUCTURE_TYPE_MEMORY_BARRIER);
-        mb.srcAccessMask = VK_ACCESS_SHADER_WRITE_BIT | VK_ACCESS_SHADER_READ_BIT;
-        mb.dstAccessMask = VK_ACCESS_SHADER_WRITE_BIT | VK_ACCESS_SHADER_READ_BIT;
-        vkCmdPipelineBarrier(cmd, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, 0, 1, &mb, 0, nullptr, 0,
-                             nullptr);
-      }
-      vkCmdPushConstants(cmd, pipeline_layout.get(), VK_SHADER_STAGE_COMPUTE_BIT, 0, sizeof(Push), &passes[k]);
-      const int groups = passes[k].invocation_count > 0 ? (passes[k].invocation_count + kWorkgroupSize - 1) / kWorkgroupSize
-                                                        : groups_of_empty;
-      vkCmdDispatch(cmd, static_cast<std::uint32_t>(groups), 1, 1);
+    for (const Push& pass : passes) {
+      vkCmdPushConstants(cmd, pipeline_layout.get(), VK_SHADER_STAGE_COMPUTE_BIT, 0, sizeof(Push), &pass);
+      vkCmdDispatch(cmd, static_cast<std::uint32_t>(pass.group_count > 0 ? pass.group_count : groups_of_empty), 1, 1);
     }
     auto mb = vk_struct<VkMemoryBarrier>(VK_STRUCTURE_TYPE_MEMORY_BARRIER);
     mb.srcAccessMask = VK_ACCESS_SHADER_WRITE_BIT;
+    if (to_host_buffer) {
+      // The host's buffer: whatever the host records next (skinning, a copy, a host read) sees it.
+      mb.dstAccessMask = VK_ACCESS_MEMORY_READ_BIT | VK_ACCESS_HOST_READ_BIT;
+      vkCmdPipelineBarrier(cmd, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, VK_PIPELINE_STAGE_ALL_COMMANDS_BIT | VK_PIPELINE_STAGE_HOST_BIT, 0,
+                           1, &mb, 0, nullptr, 0, nullptr);
+      return;
+    }
     mb.dstAccessMask = VK_ACCESS_HOST_READ_BIT;
     vkCmdPipelineBarrier(cmd, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, VK_PIPELINE_STAGE_HOST_BIT, 0, 1, &mb, 0, nullptr, 0, nullptr);
   }
@@ -365,7 +368,6 @@ struct VulkanRetargeter::Impl {
     PlanRecord rec;
     rec.plan = plan;
     rec.settings = settings;
-    rec.stride = plan.source_joints + plan.target_joints;
     const int index = static_cast<int>(plans.size());
 
     // Chains with IK on, resolved exactly as retarget_frame() does.
@@ -375,6 +377,9 @@ struct VulkanRetargeter::Impl {
       int virtual_control;
     };
     std::vector<ChainEntry> chains;
+    if ((plan.source_joints > kMaxJoints || plan.target_joints > kMaxJoints) && rec.reason.empty())
+      rec.reason = "the characters have " + std::to_string(plan.source_joints) + " and " + std::to_string(plan.target_joints) +
+                   " joints; the GPU kernel holds at most " + std::to_string(kMaxJoints) + " per character";
     for (const auto& chain : plan.ik_chains) {
       const ChainSettings& cs = settings.for_chain(chain.name);
       if (cs.ik == IkMode::kOff || (cs.ik == IkMode::kAuto && (!chain.leg || plan.same_rig))) continue;
@@ -664,26 +669,73 @@ struct VulkanRetargeter::Impl {
   std::optional<Batch> staged;
   std::vector<Push> staged_passes;
 
-  void stage(const std::vector<Job>& jobs) {
+  VkDeviceSize output_bytes(const std::vector<Job>& jobs) const {
+    VkDeviceSize bytes = 0;
+    for (size_t k = 0; k < jobs.size(); ++k) {
+      const Job& j = jobs[k];
+      if (j.plan < 0 || j.plan >= static_cast<int>(plans.size()) || !j.source)
+        throw Error("VulkanRetargeter::output_bytes: job " + std::to_string(k) + " has no plan or source");
+      const int count = j.frame_count < 0 ? j.source->frames - j.first_frame : j.frame_count;
+      bytes += static_cast<VkDeviceSize>(std::max(0, count)) * plans[j.plan].plan.target_joints * kTransformBytes;
+    }
+    return bytes;
+  }
+
+  void stage(const std::vector<Job>& jobs, const HostOutput* host) {
     if (staged) throw Error("VulkanRetargeter::stage: the previous staged batch was not collected");
     wait();
     Batch batch = make_batch(jobs);
     if (batch.chunks.size() > 1)
       throw Error("VulkanRetargeter::stage: the batch needs " + std::to_string(batch.chunks.size()) +
                   " submissions (storage buffer range); split it or use run()");
-    staged_passes = batch.chunks.empty() ? std::vector<Push>{Push{0, 0, 0, 0}} : stage_chunk(batch.resolved, batch.chunks[0]);
+    if (host) {
+      const std::string what = "VulkanRetargeter::stage with a host output buffer: ";
+      if (!batch.cpu_jobs.empty())
+        throw Error(what + "job " + std::to_string(batch.cpu_jobs.front()) + "'s plan runs on the CPU (" +
+                    plans[batch.resolved[batch.cpu_jobs.front()].plan].reason + ")");
+      if (host->buffer == VK_NULL_HANDLE) throw Error(what + "null VkBuffer");
+      const VkDeviceSize align = ctx.properties().limits.minStorageBufferOffsetAlignment;
+      if (align > 0 && host->offset % align != 0)
+        throw Error(what + "offset " + std::to_string(host->offset) + " is not a multiple of minStorageBufferOffsetAlignment (" +
+                    std::to_string(align) + ")");
+      const VkDeviceSize bytes = output_bytes(jobs);
+      if (bytes == 0) throw Error(what + "the jobs have no frames");
+      if (host->size != VK_WHOLE_SIZE && host->size < bytes)
+        throw Error(what + "the range holds " + std::to_string(host->size) + " bytes, the outputs need " + std::to_string(bytes));
+      host_output = *host;
+      host_output_bytes = bytes;
+      descriptors_dirty = true;
+    }
+    try {
+      staged_passes = batch.chunks.empty() ? std::vector<Push>{Push{0, 0, 0, 0}} : stage_chunk(batch.resolved, batch.chunks[0]);
+    } catch (...) {
+      release_host_output();
+      throw;
+    }
     staged = std::move(batch);
+  }
+
+  // Binding 5 back to the retargeter's own output buffer (written before the next dispatch).
+  void release_host_output() {
+    if (!host_output) return;
+    host_output.reset();
+    host_output_bytes = 0;
+    descriptors_dirty = true;
   }
 
   void record(VkCommandBuffer cmd) const {
     if (!staged) throw Error("VulkanRetargeter::record: nothing staged");
-    record_commands(cmd, staged_passes, 1);
+    record_commands(cmd, staged_passes, 1, host_output.has_value());
   }
 
   std::vector<DenseClip> collect() {
     if (!staged) throw Error("VulkanRetargeter::collect: nothing staged");
     Batch batch = std::move(*staged);
     staged.reset();
+    if (host_output) {
+      release_host_output();  // the outputs are in the host's buffer
+      return {};
+    }
     run_cpu_jobs(batch.resolved, batch.cpu_jobs, batch.out);
     if (!batch.chunks.empty()) collect_chunk(batch.resolved, batch.chunks[0], batch.out);
     return std::move(batch.out);
@@ -726,8 +778,7 @@ struct VulkanRetargeter::Impl {
     }
     out_base.clear();
     VkDeviceSize out_transforms = 0;
-    long long invocations = 0;
-    int stride = 1;
+    long long groups = 0;
     std::vector<glm::ivec4> job_table;
     for (size_t k : chunk) {
       const Resolved& r = resolved[k];
@@ -735,30 +786,23 @@ struct VulkanRetargeter::Impl {
       const Range& range = ranges.at(r.source);
       const VkDeviceSize src = range.base + static_cast<VkDeviceSize>(r.first - range.lo) * r.source->joints;
       const VkDeviceSize anc = range.anc + static_cast<VkDeviceSize>(r.first - range.lo);
-      if (src > 0x7fffffff / 3 || out_transforms > 0x7fffffff / 3 || invocations + r.count > 0x7fffffff)
+      if (src > 0x7fffffff / 3 || out_transforms > 0x7fffffff / 3 || groups + r.count > 0x7fffffff)
         throw Error("batch too large for 32-bit shader indices; split it");
-      job_table.push_back(glm::ivec4(rec.header, static_cast<int>(src), static_cast<int>(out_transforms), static_cast<int>(invocations)));
+      job_table.push_back(glm::ivec4(rec.header, static_cast<int>(src), static_cast<int>(out_transforms), static_cast<int>(groups)));
       job_table.push_back(glm::ivec4(r.count, static_cast<int>(anc), 0, 0));
       out_base.push_back(out_transforms);
       out_transforms += static_cast<VkDeviceSize>(r.count) * rec.plan.target_joints;
-      invocations += r.count;
-      stride = std::max(stride, rec.stride);
+      groups += (r.count + kWorkgroupSize - 1) / kWorkgroupSize;  // a workgroup holds frames of one job only
       stats.gpu_frames += r.count;
     }
-    // Passes: the scratch buffer holds `per_pass` invocations' world matrices.
-    const VkDeviceSize per_invocation = static_cast<VkDeviceSize>(stride) * sizeof(glm::mat4);
-    const auto& limits = ctx.properties().limits;
-    VkDeviceSize per_pass = std::max<VkDeviceSize>(kWorkgroupSize, options.scratch_bytes / per_invocation);
-    per_pass = std::min<VkDeviceSize>(per_pass, limits.maxStorageBufferRange / per_invocation);
-    per_pass = std::min<VkDeviceSize>(per_pass, static_cast<VkDeviceSize>(limits.maxComputeWorkGroupCount[0]) * kWorkgroupSize);
-    per_pass = std::max<VkDeviceSize>(kWorkgroupSize, per_pass / kWorkgroupSize * kWorkgroupSize);
-    per_pass = std::min<VkDeviceSize>(per_pass, static_cast<VkDeviceSize>(invocations));
+    // Passes: at most the device's workgroup count per dispatch (and the option's).
+    long long per_pass = ctx.properties().limits.maxComputeWorkGroupCount[0];
+    if (options.max_groups_per_pass > 0) per_pass = std::min<long long>(per_pass, options.max_groups_per_pass);
 
     reserve(2, job_table.size() * sizeof(glm::ivec4));
     reserve(3, src_transforms * kTransformBytes);
     reserve(4, anc_count * sizeof(glm::mat4));
     reserve(5, out_transforms * kTransformBytes);
-    reserve(6, per_pass * per_invocation);
     if (descriptors_dirty) write_descriptors();
 
     std::memcpy(buffers[2].buffer.data(), job_table.data(), job_table.size() * sizeof(glm::ivec4));
@@ -780,10 +824,9 @@ struct VulkanRetargeter::Impl {
     buffers[4].buffer.flush(0, anc_count * sizeof(glm::mat4));
 
     std::vector<Push> passes;
-    for (long long first = 0; first < invocations; first += static_cast<long long>(per_pass)) {
-      const long long n = std::min<long long>(static_cast<long long>(per_pass), invocations - first);
-      passes.push_back(Push{static_cast<std::int32_t>(chunk.size()), static_cast<std::int32_t>(first), static_cast<std::int32_t>(n),
-                            stride});
+    for (long long first = 0; first < groups; first += per_pass) {
+      const long long n = std::min(per_pass, groups - first);
+      passes.push_back(Push{static_cast<std::int32_t>(chunk.size()), static_cast<std::int32_t>(first), static_cast<std::int32_t>(n), 0});
     }
     stats.passes += static_cast<int>(passes.size());
     stats.submissions += 1;
@@ -822,7 +865,9 @@ int VulkanRetargeter::plan_count() const { return static_cast<int>(impl_->plans.
 bool VulkanRetargeter::on_gpu(int plan) const { return impl_->plans.at(static_cast<size_t>(plan)).gpu; }
 const std::string& VulkanRetargeter::fallback_reason(int plan) const { return impl_->plans.at(static_cast<size_t>(plan)).reason; }
 std::vector<DenseClip> VulkanRetargeter::run(const std::vector<Job>& jobs) { return impl_->run(jobs); }
-void VulkanRetargeter::stage(const std::vector<Job>& jobs) { impl_->stage(jobs); }
+void VulkanRetargeter::stage(const std::vector<Job>& jobs) { impl_->stage(jobs, nullptr); }
+void VulkanRetargeter::stage(const std::vector<Job>& jobs, const HostOutput& output) { impl_->stage(jobs, &output); }
+VkDeviceSize VulkanRetargeter::output_bytes(const std::vector<Job>& jobs) const { return impl_->output_bytes(jobs); }
 void VulkanRetargeter::record(VkCommandBuffer command_buffer) const { impl_->record(command_buffer); }
 std::vector<DenseClip> VulkanRetargeter::collect() { return impl_->collect(); }
 const RunStats& VulkanRetargeter::last_run() const { return impl_->stats; }

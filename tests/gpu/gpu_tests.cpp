@@ -532,11 +532,11 @@ TEST_F(Gpu, BatchOfMixedTargetsAndClipsInOneSubmissionEqualsTheCpuJobByJob) {
   worst.print("batch");
 }
 
-// The scratch buffer limits how many frames one pass holds; more frames run in several passes of
-// the same submission, with the same results.
-TEST_F(Gpu, SmallScratchRunsSeveralPassesInOneSubmission) {
+// A dispatch holds at most max_groups_per_pass workgroups; more frames run in several passes of the
+// same submission, with the same results.
+TEST_F(Gpu, FewGroupsPerPassRunSeveralPassesInOneSubmission) {
   gpu::RetargeterOptions o;
-  o.scratch_bytes = 64 * 1024;
+  o.max_groups_per_pass = 2;
   gpu::VulkanRetargeter small(context(), o);
   const Loaded& s = character("cmu_01_01.bvh");
   const Loaded& t = character("rigify_human.glb");
@@ -875,6 +875,61 @@ TEST_F(Gpu, EmbeddingBorrowsTheHostsInstanceAndDevice) {
     ASSERT_EQ(recorded.size(), 2u);
     EXPECT_GPU_MATCHES_CPU("host-recorded, frames 10+50", compare(t.character.skeleton, slice(cpu, 10, 50), recorded[0]));
     EXPECT_GPU_MATCHES_CPU("host-recorded, all frames", compare(t.character.skeleton, cpu, recorded[1]));
+
+    // The outputs straight into the host's own buffer (a renderer's pose buffer): no read-back.
+    const std::vector<gpu::Job> jobs = {{id, &frames, 3, 40}, {id, &frames, 100, 60}};
+    const VkDeviceSize bytes = r.output_bytes(jobs);
+    ASSERT_EQ(bytes, static_cast<VkDeviceSize>(100 * plan.target_joints * 3 * 16));
+    auto bci = vk_struct<VkBufferCreateInfo>(VK_STRUCTURE_TYPE_BUFFER_CREATE_INFO);
+    bci.size = bytes + 256;  // the outputs at offset 256, after the host's own data
+    bci.usage = VK_BUFFER_USAGE_STORAGE_BUFFER_BIT;
+    bci.sharingMode = VK_SHARING_MODE_EXCLUSIVE;
+    VkBuffer pose_buffer = VK_NULL_HANDLE;
+    ASSERT_EQ(vkCreateBuffer(host.device, &bci, nullptr, &pose_buffer), VK_SUCCESS);
+    VkMemoryRequirements req;
+    vkGetBufferMemoryRequirements(host.device, pose_buffer, &req);
+    VkPhysicalDeviceMemoryProperties mp;
+    vkGetPhysicalDeviceMemoryProperties(host.physical, &mp);
+    const VkMemoryPropertyFlags want = VK_MEMORY_PROPERTY_HOST_VISIBLE_BIT | VK_MEMORY_PROPERTY_HOST_COHERENT_BIT;
+    std::uint32_t type = mp.memoryTypeCount;
+    for (std::uint32_t i = 0; i < mp.memoryTypeCount && type == mp.memoryTypeCount; ++i)
+      if ((req.memoryTypeBits & (1u << i)) && (mp.memoryTypes[i].propertyFlags & want) == want) type = i;
+    ASSERT_LT(type, mp.memoryTypeCount);
+    auto mai = vk_struct<VkMemoryAllocateInfo>(VK_STRUCTURE_TYPE_MEMORY_ALLOCATE_INFO);
+    mai.allocationSize = req.size;
+    mai.memoryTypeIndex = type;
+    VkDeviceMemory pose_memory = VK_NULL_HANDLE;
+    ASSERT_EQ(vkAllocateMemory(host.device, &mai, nullptr, &pose_memory), VK_SUCCESS);
+    ASSERT_EQ(vkBindBufferMemory(host.device, pose_buffer, pose_memory, 0), VK_SUCCESS);
+    EXPECT_THROW(r.stage(jobs, {pose_buffer, 256, bytes - 16}), Error);  // too small a range
+    r.stage(jobs, {pose_buffer, 256, bytes});
+    ASSERT_EQ(vkResetFences(host.device, 1, &fence), VK_SUCCESS);
+    ASSERT_EQ(vkResetCommandPool(host.device, pool, 0), VK_SUCCESS);
+    ASSERT_EQ(vkBeginCommandBuffer(cmd, &bi), VK_SUCCESS);
+    r.record(cmd);
+    ASSERT_EQ(vkEndCommandBuffer(cmd), VK_SUCCESS);
+    ASSERT_EQ(vkQueueSubmit(host.queue, 1, &si, fence), VK_SUCCESS);
+    ASSERT_EQ(vkWaitForFences(host.device, 1, &fence, VK_TRUE, UINT64_MAX), VK_SUCCESS);
+    EXPECT_TRUE(r.collect().empty());
+    void* mapped = nullptr;
+    ASSERT_EQ(vkMapMemory(host.device, pose_memory, 0, VK_WHOLE_SIZE, 0, &mapped), VK_SUCCESS);
+    const float* f = reinterpret_cast<const float*>(static_cast<const char*>(mapped) + 256);
+    for (const gpu::Job& j : jobs) {
+      DenseClip got = slice(cpu, j.first_frame, j.frame_count);
+      for (Transform& tr : got.local) {
+        tr.translation = glm::vec3(f[0], f[1], f[2]);
+        tr.rotation = glm::quat(f[7], f[4], f[5], f[6]);
+        tr.scale = glm::vec3(f[8], f[9], f[10]);
+        f += 12;
+      }
+      EXPECT_GPU_MATCHES_CPU("host output buffer, frames " + std::to_string(j.first_frame) + "+" + std::to_string(j.frame_count),
+                             compare(t.character.skeleton, slice(cpu, j.first_frame, j.frame_count), got));
+    }
+    vkUnmapMemory(host.device, pose_memory);
+    // Afterwards run() writes into the retargeter's own buffer again.
+    EXPECT_GPU_MATCHES_CPU("run() after a host output", compare(t.character.skeleton, cpu, r.run({{id, &frames, 0, -1}})[0]));
+    vkDestroyBuffer(host.device, pose_buffer, nullptr);
+    vkFreeMemory(host.device, pose_memory, nullptr);
     vkDestroyFence(host.device, fence, nullptr);
     vkDestroyCommandPool(host.device, pool, nullptr);
   }
