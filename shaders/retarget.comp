@@ -10,8 +10,10 @@
 
 // One workgroup covers frames of one job only, so the job, its plan and every loop bound are uniform
 // across the workgroup: lavapipe then reads the plan tables with scalar loads and indexes the
-// private arrays below without gathers.
-layout(local_size_x = 32) in;
+// private arrays below without gathers. The size is a specialization constant chosen by the host:
+// one SIMD vector on a CPU implementation (8 on lavapipe with 256-bit vectors: larger workgroups
+// spill the private arrays out of the L2 cache and run at half the speed), 64 on a GPU.
+layout(local_size_x_id = 0) in;
 
 // Plan tables of every plan, concatenated. A plan is addressed by its header in plan_i.
 layout(std430, set = 0, binding = 0) readonly buffer PlanF { vec4 plan_f[]; };
@@ -172,14 +174,15 @@ mat4 parent_world(int j) {
 
 mat4 out_matrix(int j) { return trs_matrix(lt[j], lr[j], ls[j]); }
 
-// refresh_below(): every descendant of `from` (preorder interval), parents first.
+// refresh_below(): every descendant of `from` (preorder interval) that the rest of the frame reads
+// (the late flag: RetargetPlan::target_world_late), parents first.
 void refresh_below(int from) {
   const ivec4 a = plan_i[g_target_i + 2 * from];
   const ivec4 b = plan_i[g_target_i + 2 * from + 1];
   const int pre = a.w, pre_end = b.x, last = b.y;
   for (int j = from + 1; j <= last; ++j) {
     const ivec4 aj = plan_i[g_target_i + 2 * j];
-    if (aj.w <= pre || aj.w > pre_end) continue;
+    if (aj.w <= pre || aj.w > pre_end || plan_i[g_target_i + 2 * j + 1].z == 0) continue;
     tw[j] = affine_mul(tw[aj.x], out_matrix(j));
   }
 }

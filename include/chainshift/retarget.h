@@ -147,6 +147,10 @@ struct RetargetPlan {
   // 1: a frame may read the joint's world transform (a driven child's parent, a foot, an IK chain
   // node, a control or its limb, the pelvis, or an ancestor of one); the others' are not computed.
   std::vector<std::uint8_t> target_world_used;
+  // 1: the world transform may be read after imitation (the pelvis, a foot, an IK chain node, a
+  // control joint or its limb, or an ancestor of one). The refreshes after foot contact, control
+  // joints and IK update only these: a hand's fingers are not recomputed after each arm joint.
+  std::vector<std::uint8_t> target_world_late;
 };
 
 // Compiles the plan. Throws Error when the mapping does not fit the rigs.

@@ -455,18 +455,22 @@ RetargetPlan compile_plan(const Rig& source, const Rig& target, const ChainMappi
   plan.target_rotation_used.assign(nt, 0);
   for (int j = 0; j < nt; ++j)
     if (plan.driver[j] >= 0 && plan.target_parents[j] >= 0) plan.target_rotation_used[plan.target_parents[j]] = 1;
-  plan.target_world_used = plan.target_rotation_used;
+  plan.target_world_late.assign(nt, 0);
   {
     auto use = [&](int j) {
-      if (j >= 0 && j < nt) plan.target_world_used[j] = 1;
+      if (j >= 0 && j < nt) plan.target_world_late[j] = 1;
     };
     use(plan.target_pelvis);
     for (int j : plan.target_feet) use(j);
     for (int j : plan.ik_joints) use(j);
     for (const auto& c : plan.controls) use(c.joint), use(c.limb);
     for (int j = nt - 1; j >= 0; --j)
-      if (plan.target_world_used[j] && plan.target_parents[j] >= 0) plan.target_world_used[plan.target_parents[j]] = 1;
+      if (plan.target_world_late[j] && plan.target_parents[j] >= 0) plan.target_world_late[plan.target_parents[j]] = 1;
   }
+  plan.target_world_used = plan.target_rotation_used;
+  for (int j = 0; j < nt; ++j) plan.target_world_used[j] |= plan.target_world_late[j];
+  for (int j = nt - 1; j >= 0; --j)
+    if (plan.target_world_used[j] && plan.target_parents[j] >= 0) plan.target_world_used[plan.target_parents[j]] = 1;
   return plan;
 }
 

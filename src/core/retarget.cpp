@@ -407,10 +407,11 @@ void for_each_below(const RetargetPlan& plan, int from, const Fn& fn) {
   }
 }
 
-// The world transforms of every joint below `from` that a frame reads, from their kept local matrices.
+// The world transforms of every joint below `from` that the rest of the frame reads
+// (target_world_late), from their kept local matrices.
 void refresh_below(const RetargetPlan& plan, const TargetWorld& t, int from) {
   for_each_below(plan, from, [&](int j) {
-    if (plan.target_world_used[j]) t.update(j, t.world[plan.target_parents[j]]);
+    if (plan.target_world_late[j]) t.update(j, t.world[plan.target_parents[j]]);
   });
 }
 
@@ -418,7 +419,7 @@ void refresh_below(const RetargetPlan& plan, const TargetWorld& t, int from) {
 // translation column is its kept offset plus the parent's translation, as mul() sums it.
 void refresh_translations_below(const RetargetPlan& plan, const TargetWorld& t, int from) {
   for_each_below(plan, from, [&](int j) {
-    if (plan.target_world_used[j]) t.world[j][3] = t.offset(j) + t.world[plan.target_parents[j]][3];
+    if (plan.target_world_late[j]) t.world[j][3] = t.offset(j) + t.world[plan.target_parents[j]][3];
   });
 }
 
@@ -570,7 +571,7 @@ void evaluate_frames(const RetargetPlan& plan, const RetargetSettings& settings,
   const int nt = plan.target_joints;
   assert(sc.source_world.size() >= lane_scratch_mat4s(plan) && sc.target_world.size() >= frame_scratch_mat4s(plan));
   assert(static_cast<int>(plan.target_rest_matrix.size()) == nt && static_cast<int>(plan.target_subtree_end.size()) == nt &&
-         static_cast<int>(plan.target_world_used.size()) == nt);
+         static_cast<int>(plan.target_world_used.size()) == nt && static_cast<int>(plan.target_world_late.size()) == nt);
   const LaneScratch l = lane_scratch(plan, sc);
   auto source_world = [&](int j) { return l.source_world + static_cast<size_t>(j) * kMatrixFloats; };
   auto target_world = [&](int j) { return l.target_world + static_cast<size_t>(j) * kMatrixFloats; };
@@ -705,7 +706,7 @@ void evaluate_frames(const RetargetPlan& plan, const RetargetSettings& settings,
               target_offset(pj));
     // Only the pelvis's translation changed: the joints below it move without turning.
     for_each_below(plan, pj, [&](int j) {
-      if (!plan.target_world_used[j]) return;
+      if (!plan.target_world_late[j]) return;
       float* w = target_world(j);
       const float* o = target_offset(j);
       const float* p = target_world(plan.target_parents[j]);

@@ -22,7 +22,6 @@ namespace {
 
 constexpr int kMaxChainNodes = 32;          // local arrays in the shader (kMaxChainNodes there)
 constexpr int kMaxJoints = 128;             // per character: the shader's private arrays (kMaxJoints there)
-constexpr int kWorkgroupSize = 32;          // local_size_x in the shader
 constexpr long long kLoopBudget = 16384;    // loop iterations per invocation; lavapipe stops at 65535
 constexpr int kBindings = 6;
 constexpr VkDeviceSize kTransformBytes = 3 * sizeof(glm::vec4);
@@ -177,7 +176,12 @@ struct VulkanRetargeter::Impl {
   GrowingBuffer buffers[kBindings];
   bool descriptors_dirty = true;
 
+  // Frames per workgroup: 8 on a CPU implementation of Vulkan (one 256-bit vector of lavapipe), 64
+  // on a GPU; measured by bench/throughput on lavapipe: 8 runs 1.5x the frames per second of 32, 2x of 64.
+  int workgroup_size = 64;
+
   Impl(Context& context, RetargeterOptions o) : ctx(context), device(context.device()), options(std::move(o)) {
+    workgroup_size = ctx.is_cpu_device() ? 8 : 64;
     if (!options.log) options.log = [](const std::string& m) { std::fprintf(stderr, "chainshift: %s\n", m.c_str()); };
     buffers[0].prefer_device_local = buffers[1].prefer_device_local = true;
     create_pipeline();
@@ -249,6 +253,11 @@ struct VulkanRetargeter::Impl {
     cp.stage.stage = VK_SHADER_STAGE_COMPUTE_BIT;
     cp.stage.module = module;
     cp.stage.pName = "main";
+    // local_size_x (constant_id 0): see the shader. lavapipe reports its vector width as the subgroup size.
+    const VkSpecializationMapEntry entry{0, 0, sizeof(std::uint32_t)};
+    const std::uint32_t local_size = static_cast<std::uint32_t>(workgroup_size);
+    const VkSpecializationInfo spec{1, &entry, sizeof local_size, &local_size};
+    cp.stage.pSpecializationInfo = &spec;
     cp.layout = playout;
     VkPipeline p = VK_NULL_HANDLE;
     check(vkCreateComputePipelines(device, ctx.pipeline_cache(), 1, &cp, nullptr, &p), "vkCreateComputePipelines (retarget.comp)");
@@ -448,7 +457,10 @@ struct VulkanRetargeter::Impl {
     const int target_i = static_cast<int>(plan_i.size());
     for (int j = 0; j < nt; ++j) {
       plan_i.push_back(glm::ivec4(plan.target_parents[j], plan.driver[j], plan.chord_to[j], st.pre[j]));
-      plan_i.push_back(glm::ivec4(st.pre_end[j], st.last[j], 0, 0));
+      // Refreshed after imitation only when read later (RetargetPlan::target_world_late; all for a
+      // plan built without it).
+      const int late = plan.target_world_late.size() == static_cast<size_t>(nt) ? plan.target_world_late[j] : 1;
+      plan_i.push_back(glm::ivec4(st.pre_end[j], st.last[j], late, 0));
     }
     const int target_f = static_cast<int>(plan_f.size());
     for (int j = 0; j < nt; ++j) {
@@ -792,7 +804,7 @@ struct VulkanRetargeter::Impl {
       job_table.push_back(glm::ivec4(r.count, static_cast<int>(anc), 0, 0));
       out_base.push_back(out_transforms);
       out_transforms += static_cast<VkDeviceSize>(r.count) * rec.plan.target_joints;
-      groups += (r.count + kWorkgroupSize - 1) / kWorkgroupSize;  // a workgroup holds frames of one job only
+      groups += (r.count + workgroup_size - 1) / workgroup_size;  // a workgroup holds frames of one job only
       stats.gpu_frames += r.count;
     }
     // Passes: at most the device's workgroup count per dispatch (and the option's).
