@@ -1,0 +1,46 @@
+#!/usr/bin/env bash
+# End-to-end bake (issue 6, workload 5): every bundled clip file onto every bundled humanoid with
+# `chainshift bake`, files in and out, once per device (cpu, gpu). Prints clips per second, jobs,
+# wall time and peak memory (maximum resident set size from /usr/bin/time -v) per device.
+#   bash bench/bake.sh [cpu gpu ...]      (BUILD_DIR=build by default)
+set -euo pipefail
+cd "$(dirname "$0")/.."
+dir=${BUILD_DIR:-build}
+devices=("$@")
+[ ${#devices[@]} -eq 0 ] && devices=(cpu gpu)
+bash scripts/setup.sh >/dev/null
+bash scripts/build.sh "$dir" >/dev/null
+export XDG_RUNTIME_DIR=${XDG_RUNTIME_DIR:-/tmp/chainshift-xdg}
+mkdir -p "$XDG_RUNTIME_DIR"
+
+data=tests/data
+sources=("$data"/cmu_01_01.bvh "$data"/cesiumman_walk.bvh "$data"/fox_run.bvh "$data"/Fox.glb
+         "$data"/KayKit_Rig_Medium_MovementBasic.glb "$data"/RobotExpressive.glb "$data"/rigify_basic_human_tpose_cm.glb
+         "$data"/rigify_human.glb "$data"/cesiumman/CesiumMan.gltf)
+targets=("$data"/cesiumman/CesiumMan.gltf "$data"/rigify_human.glb "$data"/rigify_basic_human_tpose_cm.glb
+         "$data"/RobotExpressive.glb "$data"/kaykit_mannequin/manny_med_mod.gltf)
+
+work=$(mktemp -d)
+trap 'rm -rf "$work"' EXIT
+printf '%-4s %6s %6s %8s %10s %12s %s\n' device jobs clips frames "wall s" "clips/s" "peak RSS MiB"
+for device in "${devices[@]}"; do
+  out="$work/$device"
+  status=0
+  /usr/bin/time -v -o "$work/time.txt" "$dir/chainshift" bake --source "${sources[@]}" --target "${targets[@]}" \
+    --out "$out" --json "$work/report.json" --device "$device" >"$work/log.txt" 2>&1 || status=$?
+  if [ $status -ne 0 ]; then
+    echo "bench/bake.sh: bake --device $device failed (exit $status):" >&2
+    tail -20 "$work/log.txt" >&2
+    exit 1
+  fi
+  wall=$(sed -n 's/.*Elapsed (wall clock) time (h:mm:ss or m:ss): //p' "$work/time.txt" |
+         awk -F: '{ s = 0; for (i = 1; i <= NF; i++) s = s * 60 + $i; print s }')
+  rss_kb=$(sed -n 's/.*Maximum resident set size (kbytes): //p' "$work/time.txt")
+  jobs=$(grep -o '"ok":' "$work/report.json" | wc -l)
+  clips=$(grep -o '"frames":' "$work/report.json" | wc -l)
+  frames=$(grep -o '"frames": *[0-9]*' "$work/report.json" | awk '{ s += $2 } END { print s }')
+  awk -v d="$device" -v j="$jobs" -v c="$clips" -v f="$frames" -v w="$wall" -v r="$rss_kb" \
+    'BEGIN { printf "%-4s %6d %6d %8d %10.2f %12.1f %.1f\n", d, j, c, f, w, c / w, r / 1024 }'
+  grep -m1 '^bake: .* on ' "$work/log.txt" | sed 's/^/     /'
+  rm -rf "$out"
+done
