@@ -1,7 +1,10 @@
 #!/usr/bin/env bash
-# End-to-end bake (issue 6, workload 5): every bundled clip file onto every bundled humanoid with
-# `chainshift bake`, files in and out, once per device (cpu, gpu). Prints clips per second, jobs,
-# wall time and peak memory (maximum resident set size from /usr/bin/time -v) per device.
+# `chainshift bake` with files in and out, once per device (cpu, gpu):
+# 1. (issue 6, workload 5) every bundled clip file onto every bundled humanoid: clips per second,
+#    jobs, wall time and peak memory (maximum resident set size from /usr/bin/time -v);
+# 2. (workload 4 through the command) 1, 10, 100 and 1000 jobs: that many links to
+#    cesiumman_walk.bvh (48 frames) onto CesiumMan.gltf, BVH output, so the fixed cost per job and
+#    per run (process start, device, reading the target) shows.
 #   bash bench/bake.sh [cpu gpu ...]      (BUILD_DIR=build by default)
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -43,4 +46,30 @@ for device in "${devices[@]}"; do
     'BEGIN { printf "%-4s %6d %6d %8d %10.2f %12.1f %.1f\n", d, j, c, f, w, c / w, r / 1024 }'
   grep -m1 '^bake: .* on ' "$work/log.txt" | sed 's/^/     /'
   rm -rf "$out"
+done
+
+echo
+echo "batch scaling through bake: N links to cesiumman_walk.bvh -> CesiumMan.gltf, --format bvh"
+printf '%-4s %6s %10s %14s %18s\n' device jobs "wall ms" "frames/s" "ms per extra job"
+mkdir -p "$work/links"
+for n in 1 10 100 1000; do
+  for ((k = $(ls "$work/links" | wc -l); k < n; k++)); do ln -s "$PWD/$data/cesiumman_walk.bvh" "$work/links/$(printf 's%04d' "$k").bvh"; done
+done
+for device in "${devices[@]}"; do
+  previous_ms=""
+  previous_n=0
+  for n in 1 10 100 1000; do
+    rm -rf "$work/scale" "$work/src"
+    mkdir -p "$work/src"
+    for ((k = 0; k < n; k++)); do ln -s "$work/links/$(printf 's%04d' "$k").bvh" "$work/src/"; done
+    start=$(date +%s%N)
+    "$dir/chainshift" bake --source "$work/src" --target "$data/cesiumman/CesiumMan.gltf" --out "$work/scale" \
+      --format bvh --device "$device" >"$work/log.txt" 2>&1 || { tail -5 "$work/log.txt" >&2; exit 1; }
+    ms=$(( ($(date +%s%N) - start) / 1000000 ))
+    extra="-"
+    [ -n "$previous_ms" ] && extra=$(awk -v a="$ms" -v b="$previous_ms" -v n="$n" -v p="$previous_n" 'BEGIN { printf "%.3f", (a - b) / (n - p) }')
+    awk -v d="$device" -v n="$n" -v ms="$ms" -v e="$extra" 'BEGIN { printf "%-4s %6d %10d %14.0f %18s\n", d, n, ms, n * 48 / (ms / 1000), e }'
+    previous_ms=$ms
+    previous_n=$n
+  done
 done

@@ -156,8 +156,11 @@ int packed_int(int base, int k) { return plan_i[base + (k >> 2)][k & 3]; }
 
 // ---- per-invocation state ----
 
-mat4 sw[kMaxJoints];  // source world
-mat4 tw[kMaxJoints];  // target world
+// World matrices without their constant last row (0 0 0 1): a quarter less private memory.
+mat4x3 sw3[kMaxJoints];  // source world
+mat4x3 tw3[kMaxJoints];  // target world
+mat4 sw_get(int j) { return mat4(sw3[j]); }
+mat4 tw_get(int j) { return mat4(tw3[j]); }
 // Target local T, R, S, written to out_local once at the end.
 vec3 lt[kMaxJoints];
 vec4 lr[kMaxJoints];
@@ -165,11 +168,11 @@ vec3 ls[kMaxJoints];
 int g_target_i;  // plan_i index of target joint 0 (two ivec4 per joint)
 mat4 g_target_ancestor;
 
-mat4 target_world(int j) { return tw[j]; }
+mat4 target_world(int j) { return tw_get(j); }
 
 mat4 parent_world(int j) {
   const int p = plan_i[g_target_i + 2 * j].x;
-  return p >= 0 ? tw[p] : g_target_ancestor;
+  return p >= 0 ? tw_get(p) : g_target_ancestor;
 }
 
 mat4 out_matrix(int j) { return trs_matrix(lt[j], lr[j], ls[j]); }
@@ -183,7 +186,7 @@ void refresh_below(int from) {
   for (int j = from + 1; j <= last; ++j) {
     const ivec4 aj = plan_i[g_target_i + 2 * j];
     if (aj.w <= pre || aj.w > pre_end || plan_i[g_target_i + 2 * j + 1].z == 0) continue;
-    tw[j] = affine_mul(tw[aj.x], out_matrix(j));
+    tw3[j] = mat4x3(affine_mul(tw_get(aj.x), out_matrix(j)));
   }
 }
 
@@ -205,7 +208,7 @@ void follow_controls(int control_i, int control_f, int control_count) {
     vec4 r;
     from_matrix(affine_mul(inverse(pw), want), t, r, s);
     write_out(joint, t, r, s);
-    tw[joint] = affine_mul(pw, trs_matrix(t, r, s));
+    tw3[joint] = mat4x3(affine_mul(pw, trs_matrix(t, r, s)));
     refresh_below(joint);
   }
 }
@@ -271,7 +274,7 @@ void main() {
     const int p = plan_i[source_i + j].x;
     const int o = src + 3 * j;
     const mat4 local = trs_matrix(source_local[o].xyz, source_local[o + 1], source_local[o + 2].xyz);
-    sw[j] = affine_mul(p >= 0 ? sw[p] : source_anc, local);
+    sw3[j] = mat4x3(affine_mul(p >= 0 ? sw_get(p) : source_anc, local));
   }
 
   // Imitation with target FK; the root (pelvis translation) first.
@@ -281,28 +284,28 @@ void main() {
     vec4 r = plan_f[tf + 1];
     const vec3 s = plan_f[tf + 2].xyz;
     const ivec4 ti = plan_i[g_target_i + 2 * j];  // parent, driver, chord_to, preorder
-    const mat4 pw = ti.x >= 0 ? tw[ti.x] : g_target_ancestor;
+    const mat4 pw = ti.x >= 0 ? tw_get(ti.x) : g_target_ancestor;
     const int d = ti.y;
     if (d >= 0) {
-      const mat4 swd = sw[d];
+      const mat4 swd = sw_get(d);
       const vec4 sf = plan_f[source_f + 2 * d];  // bind inverse
       vec4 delta = qmul(rot_of(swd), sf);
       const int c = ti.z;
       if (c >= 0) {
         const vec3 chord_rest = plan_f[tf + 3].xyz;
-        delta = qmul(shortest_arc(qrot(delta, chord_rest), pos_of(sw[c]) - pos_of(swd)), delta);
+        delta = qmul(shortest_arc(qrot(delta, chord_rest), pos_of(sw_get(c)) - pos_of(swd)), delta);
       }
       const vec4 world_rotation = qmul(qmul(M, delta), plan_f[tf + 4]);
       r = qnormalize(qmul(qinv(rot_of(pw)), world_rotation));
       const int sp = plan_i[source_i + d].x;
       if (same_rig && sp >= 0) {
         const vec3 offset = source_local[src + 3 * d].xyz - plan_f[source_f + 2 * d + 1].xyz;
-        const vec3 world_offset = mat3(sw[sp]) * offset;
+        const vec3 world_offset = mat3(sw_get(sp)) * offset;
         t += inverse(mat3(pw)) * (qrot(M, world_offset) * height_ratio);
       }
     }
     if (j == target_pelvis) {
-      const vec3 ps = pos_of(sw[source_pelvis]);
+      const vec3 ps = pos_of(sw_get(source_pelvis));
       vec3 disp = ps - source_pelvis_rest;
       disp -= source_up * dot(disp, source_up);
       const float h = dot(ps, source_up) - source_floor;
@@ -312,7 +315,7 @@ void main() {
       t = (inverse(pw) * vec4(p, 1.0)).xyz;
     }
     write_out(j, t, r, s);
-    tw[j] = affine_mul(pw, trs_matrix(t, r, s));
+    tw3[j] = mat4x3(affine_mul(pw, trs_matrix(t, r, s)));
   }
 
   // Foot contact: controls first (the robot's feet are controls), then the pelvis moves vertically.
@@ -320,14 +323,14 @@ void main() {
     follow_controls(control_i, control_f, control_count);
     float s_low = 3.4e38, t_low = 3.4e38;
     for (int k = 0; k < source_feet_count; ++k)
-      s_low = min(s_low, dot(pos_of(sw[packed_int(source_feet_i, k)]), source_up));
+      s_low = min(s_low, dot(pos_of(sw_get(packed_int(source_feet_i, k))), source_up));
     for (int k = 0; k < target_feet_count; ++k)
       t_low = min(t_low, dot(pos_of(target_world(packed_int(target_feet_i, k))), target_up));
     const float want = target_floor + (s_low - source_floor) * pelvis_ratio * vertical_scale;
     const mat4 pw = parent_world(target_pelvis);
     const vec3 shift = target_up * (want - t_low);
     lt[target_pelvis] += (inverse(pw) * vec4(shift, 0.0)).xyz;
-    tw[target_pelvis] = affine_mul(pw, out_matrix(target_pelvis));
+    tw3[target_pelvis] = mat4x3(affine_mul(pw, out_matrix(target_pelvis)));
     refresh_below(target_pelvis);
   }
 
@@ -349,7 +352,7 @@ void main() {
       virtual_rest_relative = mat4(plan_f[f], plan_f[f + 1], plan_f[f + 2], plan_f[f + 3]);
     }
     const vec3 rt = pos_of(target_world(packed_int(ik_joint_i, first)));
-    const vec3 ts = pos_of(sw[ca.w]), rs = pos_of(sw[ca.z]);
+    const vec3 ts = pos_of(sw_get(ca.w)), rs = pos_of(sw_get(ca.z));
     const float k = 1.0 + fa.w * (fa.x - 1.0);
     vec3 goal;
     if (anchor == 1) {
@@ -411,7 +414,7 @@ void main() {
       const vec4 swing = shortest_arc(current, wanted);
       const mat4 pw = parent_world(j);
       lr[j] = qnormalize(qmul(qmul(qinv(rot_of(pw)), swing), rot_of(tj)));
-      tw[j] = affine_mul(pw, out_matrix(j));
+      tw3[j] = mat4x3(affine_mul(pw, out_matrix(j)));
       refresh_below(j);
     }
   }

@@ -524,9 +524,11 @@ class BvhParser {
 
 void append_number(std::string& out, double v) {
   if (std::abs(v) < 1e-12) v = 0.0;  // no "-0" or "1e-17" rounding residue in the file
+  // 9 significant digits (exact for floats), the text printf's "%.9g" gives, at a fraction of its
+  // cost (number formatting was most of a BVH bake's time).
   char buf[32];
-  const int n = std::snprintf(buf, sizeof buf, "%.9g", v);  // 9 digits: exact for floats
-  out.append(buf, static_cast<size_t>(n));
+  const auto r = std::to_chars(buf, buf + sizeof buf, v, std::chars_format::general, 9);
+  out.append(buf, r.ptr);
 }
 
 void append_indent(std::string& out, size_t depth) {
