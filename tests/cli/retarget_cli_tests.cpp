@@ -422,14 +422,15 @@ TEST(CliBake, BadShardIsAnError) {
   }
 }
 
-TEST(CliBake, ABrokenTargetFailsItsJobsOnly) {
-  TempDir dir;
+// A target that does not load fails its jobs only, on either device.
+void broken_target_fails_its_jobs_only(const TempDir& dir, const std::string& device) {
   const std::string broken = dir.file("broken.glb");
   write_all(broken, "glTF but not really");
   const std::string out = dir.file("out"), report = dir.file("report.json");
   RunResult r;
-  const json j = bake_report({"bake", "--source", kWalk, "--target", kCesiumMan, broken, kRigify, "--out", out, "--json", report},
-                             r, report);
+  const json j = bake_report(
+      {"bake", "--source", kWalk, "--target", kCesiumMan, broken, kRigify, "--out", out, "--json", report, "--device", device}, r,
+      report);
   EXPECT_TRUE(r.failed_cleanly()) << r.describe();
   ASSERT_EQ(j["jobs"].size(), 3u) << j.dump(2);
   EXPECT_EQ(j["succeeded"], 2);
@@ -447,6 +448,11 @@ TEST(CliBake, ABrokenTargetFailsItsJobsOnly) {
   }
   EXPECT_NE(r.err.find(broken), std::string::npos) << r.err;
   EXPECT_EQ(files_in(out), (std::set<std::string>{"cesiumman_walk__CesiumMan.glb", "cesiumman_walk__rigify_human.glb"}));
+}
+
+TEST(CliBake, ABrokenTargetFailsItsJobsOnly) {
+  TempDir dir;
+  broken_target_fails_its_jobs_only(dir, "cpu");
 }
 
 TEST(CliBake, FolderSourcesAndBvhFormat) {
@@ -618,6 +624,12 @@ TEST(CliDevice, BakeOnTheGpuGivesEveryJob) {
       EXPECT_EQ(clip["frames"], c["frames"]);
     }
   }
+}
+
+TEST(CliDevice, OnTheGpuABrokenTargetFailsItsJobsOnly) {
+  TempDir dir;
+  if (!gpu_available(dir.file("probe.glb"))) GTEST_SKIP() << "no Vulkan device (CI=true makes this a failure)";
+  broken_target_fails_its_jobs_only(dir, "gpu");
 }
 
 TEST(CliDevice, UnknownDeviceIsAnError) {
