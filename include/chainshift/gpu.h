@@ -121,7 +121,7 @@ struct HostOutput {
 };
 
 struct RetargeterOptions {
-  // Workgroups (of 32 frames of one job) per dispatch; 0: the device's limit. A batch with more
+  // Workgroups (of 8 frames of one job on a CPU device, 64 on a GPU) per dispatch; 0: the device's limit. A batch with more
   // runs in several dispatches of the same submission.
   int max_groups_per_pass = 0;
   // Receives the messages a user must see (CPU fallback of a plan). Default: print to stderr.
@@ -171,7 +171,8 @@ class VulkanRetargeter {
   // The same work recorded into a host's command buffer (embedding in a renderer's frame):
   //   stage(jobs)  validates the jobs and uploads plans, job table and source frames;
   //   record(cmd)  records the dispatches and a barrier to host reads into `cmd` (recording state,
-  //                any queue family with compute on the context's device); the host submits it;
+  //                from a pool of the context's queue family: the retargeter's buffers are
+  //                exclusive to it); the host submits it on a queue of that family;
   //   collect()    after the host has waited for that submission, returns the outputs (and runs
   //                the CPU-fallback jobs).
   // One staged batch at a time: stage() and run() are errors until collect(). A batch larger than one
@@ -187,7 +188,7 @@ class VulkanRetargeter {
   VkDeviceSize output_bytes(const std::vector<Job>& jobs) const;
 
   const RunStats& last_run() const;
-  // Everything said so far through the log (fallback reasons), oldest first.
+  // Everything said through the log (fallback reasons) since the last clear_plans(), oldest first.
   const std::vector<std::string>& notes() const;
 
   struct Impl;

@@ -400,9 +400,23 @@ void run_bake(const BakeArgs& a) {
         for (auto& p : prepared)
           if (p)
             for (size_t c = 0; c < p->plans.size(); ++c) p->results.push_back(std::move(out[k++]));
-      } catch (const std::exception& e) {
-        for (size_t i = first; i < last; ++i)
-          if (prepared[i - first]) fail(i, e), prepared[i - first].reset();
+      } catch (const std::exception&) {
+        // One job's clip can fail the batch (a clip too long for the device's buffers): each job
+        // again on its own, so only the jobs that fail alone fail.
+        for (size_t i = first; i < last; ++i) {
+          auto& p = prepared[i - first];
+          if (!p) continue;
+          try {
+            std::vector<DeviceWork> own;
+            for (size_t c = 0; c < p->plans.size(); ++c) own.push_back({&p->plans[c], &ctx.settings, &p->frames[c]});
+            std::vector<std::string> notes;
+            p->results = device->run(own, 0, &notes);
+            for (const auto& n : notes) device_notes.insert(n);
+          } catch (const std::exception& e) {
+            fail(i, e);
+            p.reset();
+          }
+        }
       }
       parallel(first, last, [&](size_t i) {
         try {

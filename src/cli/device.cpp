@@ -102,7 +102,14 @@ std::unique_ptr<Device> Device::open(const std::string& choice) {
   if (choice == "auto" && c.is_cpu_device())
     return std::make_unique<CpuDevice>("auto: the only Vulkan device, " + c.device_name() +
                                        ", is a CPU implementation; --device gpu uses it");
-  return std::make_unique<GpuDevice>(std::move(c), choice == "auto" ? "auto" : "");
+  if (choice == "gpu") return std::make_unique<GpuDevice>(std::move(c), "");
+  // auto: a device whose pipeline cannot be built (driver or memory failure) means the CPU.
+  const std::string name = c.device_name();
+  try {
+    return std::make_unique<GpuDevice>(std::move(c), "auto");
+  } catch (const Error& e) {
+    return std::make_unique<CpuDevice>("auto: the Vulkan backend failed on " + name + ": " + e.what());
+  }
 #else
   if (choice == "gpu") throw Error("--device gpu: this chainshift was built without the Vulkan backend (libvulkan-dev, glslang-tools)");
   return std::make_unique<CpuDevice>("auto: built without the Vulkan backend");

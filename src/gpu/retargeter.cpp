@@ -326,6 +326,15 @@ struct VulkanRetargeter::Impl {
   // Records the pipeline, one dispatch per pass (passes write disjoint outputs: no barrier between
   // them) and a final barrier that makes the outputs visible to the host.
   void record_commands(VkCommandBuffer cmd, const std::vector<Push>& passes, int groups_of_empty, bool to_host_buffer = false) const {
+    if (passes.empty()) return;  // nothing staged: no dispatch, no descriptor set bound
+    if (to_host_buffer) {
+      // The host's buffer: earlier commands of the host (reads of the last poses, a fill) come first.
+      auto before = vk_struct<VkMemoryBarrier>(VK_STRUCTURE_TYPE_MEMORY_BARRIER);
+      before.srcAccessMask = VK_ACCESS_MEMORY_READ_BIT | VK_ACCESS_MEMORY_WRITE_BIT;
+      before.dstAccessMask = VK_ACCESS_SHADER_WRITE_BIT;
+      vkCmdPipelineBarrier(cmd, VK_PIPELINE_STAGE_ALL_COMMANDS_BIT, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, 0, 1, &before, 0, nullptr, 0,
+                           nullptr);
+    }
     vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, pipeline.get());
     vkCmdBindDescriptorSets(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, pipeline_layout.get(), 0, 1, &set, 0, nullptr);
     for (const Push& pass : passes) {
@@ -511,6 +520,7 @@ struct VulkanRetargeter::Impl {
     if (staged) throw Error("VulkanRetargeter::clear_plans: a staged batch awaits collect()");
     wait();
     plans.clear();
+    notes.clear();
     plan_f.clear();
     plan_i.clear();
     uploaded_f = uploaded_i = 0;
@@ -608,10 +618,13 @@ struct VulkanRetargeter::Impl {
       if (s.local.size() != static_cast<size_t>(s.frames) * s.joints || s.ancestor_world.size() != static_cast<size_t>(s.frames) ||
           s.times.size() != static_cast<size_t>(s.frames))
         throw Error(where + "source clip arrays do not match its " + std::to_string(s.frames) + " frames");
+      // No int sums before the range is known to fit (first_frame near INT_MAX must not wrap).
+      if (j.first_frame < 0 || j.first_frame > s.frames)
+        throw Error(where + "first frame " + std::to_string(j.first_frame) + " outside the clip's " + std::to_string(s.frames));
       const int count = j.frame_count < 0 ? s.frames - j.first_frame : j.frame_count;
-      if (j.first_frame < 0 || count < 0 || j.first_frame + count > s.frames)
-        throw Error(where + "frames [" + std::to_string(j.first_frame) + ", " + std::to_string(j.first_frame + count) +
-                    ") outside the clip's " + std::to_string(s.frames));
+      if (count > s.frames - j.first_frame)
+        throw Error(where + "frames [" + std::to_string(j.first_frame) + ", " +
+                    std::to_string(static_cast<long long>(j.first_frame) + count) + ") outside the clip's " + std::to_string(s.frames));
       resolved.push_back({j.plan, j.first_frame, count, j.source});
     }
     batch.out.resize(resolved.size());
@@ -632,20 +645,24 @@ struct VulkanRetargeter::Impl {
 
     // Submissions: as many GPU jobs per submission as the buffer limits allow.
     const VkDeviceSize limit = std::min<VkDeviceSize>(ctx.properties().limits.maxStorageBufferRange, VkDeviceSize{1} << 30);
-    VkDeviceSize src_bytes = 0, out_bytes = 0;
+    // The bytes counted are the bytes stage_chunk() uploads: each job's own source frames and
+    // ancestors, and its outputs.
+    VkDeviceSize src_bytes = 0, anc_bytes = 0, out_bytes = 0;
     for (size_t k : gpu_jobs) {
       const Resolved& r = resolved[k];
       const VkDeviceSize s = static_cast<VkDeviceSize>(r.count) * r.source->joints * kTransformBytes;
+      const VkDeviceSize a = static_cast<VkDeviceSize>(r.count) * sizeof(glm::mat4);
       const VkDeviceSize o = static_cast<VkDeviceSize>(r.count) * plans[r.plan].plan.target_joints * kTransformBytes;
-      if (s > limit || o > limit)
-        throw Error("job " + std::to_string(k) + ": " + std::to_string(std::max(s, o)) +
+      if (s > limit || a > limit || o > limit)
+        throw Error("job " + std::to_string(k) + ": " + std::to_string(std::max({s, a, o})) +
                     " bytes of frames exceed the device's storage buffer range; split the job");
-      if (batch.chunks.empty() || src_bytes + s > limit || out_bytes + o > limit) {
+      if (batch.chunks.empty() || src_bytes + s > limit || anc_bytes + a > limit || out_bytes + o > limit) {
         batch.chunks.emplace_back();
-        src_bytes = out_bytes = 0;
+        src_bytes = anc_bytes = out_bytes = 0;
       }
       batch.chunks.back().push_back(k);
       src_bytes += s;
+      anc_bytes += a;
       out_bytes += o;
     }
     return batch;
@@ -687,8 +704,8 @@ struct VulkanRetargeter::Impl {
       const Job& j = jobs[k];
       if (j.plan < 0 || j.plan >= static_cast<int>(plans.size()) || !j.source)
         throw Error("VulkanRetargeter::output_bytes: job " + std::to_string(k) + " has no plan or source");
-      const int count = j.frame_count < 0 ? j.source->frames - j.first_frame : j.frame_count;
-      bytes += static_cast<VkDeviceSize>(std::max(0, count)) * plans[j.plan].plan.target_joints * kTransformBytes;
+      const long long count = j.frame_count < 0 ? static_cast<long long>(j.source->frames) - j.first_frame : j.frame_count;
+      bytes += static_cast<VkDeviceSize>(std::max(0LL, count)) * plans[j.plan].plan.target_joints * kTransformBytes;
     }
     return bytes;
   }
@@ -719,7 +736,7 @@ struct VulkanRetargeter::Impl {
       descriptors_dirty = true;
     }
     try {
-      staged_passes = batch.chunks.empty() ? std::vector<Push>{Push{0, 0, 0, 0}} : stage_chunk(batch.resolved, batch.chunks[0]);
+      staged_passes = batch.chunks.empty() ? std::vector<Push>{} : stage_chunk(batch.resolved, batch.chunks[0]);
     } catch (...) {
       release_host_output();
       throw;
@@ -770,34 +787,24 @@ struct VulkanRetargeter::Impl {
   std::vector<Push> stage_chunk(const std::vector<Resolved>& resolved, const std::vector<size_t>& chunk) {
     const auto t0 = Clock::now();
     upload_plans();
-    // Distinct source clips: each uploaded once over the union of its jobs' frame ranges.
-    struct Range {
-      int lo, hi;
-      VkDeviceSize base = 0, anc = 0;  // transforms / matrices
-    };
-    std::map<const DenseClip*, Range> ranges;
+    // Each job's source frames, in job order (what make_batch() sized the chunk by).
+    std::vector<VkDeviceSize> src_base, anc_base;
+    VkDeviceSize src_transforms = 0, anc_count = 0;
     for (size_t k : chunk) {
       const Resolved& r = resolved[k];
-      auto [it, fresh] = ranges.try_emplace(r.source, Range{r.first, r.first + r.count});
-      if (!fresh) it->second.lo = std::min(it->second.lo, r.first), it->second.hi = std::max(it->second.hi, r.first + r.count);
-    }
-    VkDeviceSize src_transforms = 0, anc_count = 0;
-    for (auto& [clip, range] : ranges) {
-      range.base = src_transforms;
-      range.anc = anc_count;
-      src_transforms += static_cast<VkDeviceSize>(range.hi - range.lo) * clip->joints;
-      anc_count += static_cast<VkDeviceSize>(range.hi - range.lo);
+      src_base.push_back(src_transforms);
+      anc_base.push_back(anc_count);
+      src_transforms += static_cast<VkDeviceSize>(r.count) * r.source->joints;
+      anc_count += static_cast<VkDeviceSize>(r.count);
     }
     out_base.clear();
     VkDeviceSize out_transforms = 0;
     long long groups = 0;
     std::vector<glm::ivec4> job_table;
-    for (size_t k : chunk) {
-      const Resolved& r = resolved[k];
+    for (size_t c = 0; c < chunk.size(); ++c) {
+      const Resolved& r = resolved[chunk[c]];
       const PlanRecord& rec = plans[r.plan];
-      const Range& range = ranges.at(r.source);
-      const VkDeviceSize src = range.base + static_cast<VkDeviceSize>(r.first - range.lo) * r.source->joints;
-      const VkDeviceSize anc = range.anc + static_cast<VkDeviceSize>(r.first - range.lo);
+      const VkDeviceSize src = src_base[c], anc = anc_base[c];
       if (src > 0x7fffffff / 3 || out_transforms > 0x7fffffff / 3 || groups + r.count > 0x7fffffff)
         throw Error("batch too large for 32-bit shader indices; split it");
       job_table.push_back(glm::ivec4(rec.header, static_cast<int>(src), static_cast<int>(out_transforms), static_cast<int>(groups)));
@@ -814,22 +821,23 @@ struct VulkanRetargeter::Impl {
     reserve(2, job_table.size() * sizeof(glm::ivec4));
     reserve(3, src_transforms * kTransformBytes);
     reserve(4, anc_count * sizeof(glm::mat4));
-    reserve(5, out_transforms * kTransformBytes);
+    if (!host_output) reserve(5, out_transforms * kTransformBytes);  // else the outputs go to the host's buffer
     if (descriptors_dirty) write_descriptors();
 
     std::memcpy(buffers[2].buffer.data(), job_table.data(), job_table.size() * sizeof(glm::ivec4));
     buffers[2].buffer.flush(0, job_table.size() * sizeof(glm::ivec4));
     auto* src = static_cast<glm::vec4*>(buffers[3].buffer.data());
     auto* anc = static_cast<glm::mat4*>(buffers[4].buffer.data());
-    for (const auto& [clip, range] : ranges) {
-      glm::vec4* s = src + range.base * 3;
-      for (int f = range.lo; f < range.hi; ++f) {
-        for (const Transform& t : clip->frame(f)) {
+    for (size_t c = 0; c < chunk.size(); ++c) {
+      const Resolved& r = resolved[chunk[c]];
+      glm::vec4* s = src + src_base[c] * 3;
+      for (int f = r.first; f < r.first + r.count; ++f) {
+        for (const Transform& t : r.source->frame(f)) {
           *s++ = glm::vec4(t.translation, 0.0f);
           *s++ = q4(t.rotation);
           *s++ = glm::vec4(t.scale, 0.0f);
         }
-        anc[range.anc + (f - range.lo)] = clip->ancestor_world[f];
+        anc[anc_base[c] + (f - r.first)] = r.source->ancestor_world[f];
       }
     }
     buffers[3].buffer.flush(0, src_transforms * kTransformBytes);

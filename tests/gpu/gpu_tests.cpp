@@ -12,6 +12,7 @@
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
+#include <limits>
 #include <map>
 #include <memory>
 #include <optional>
@@ -720,6 +721,8 @@ TEST_F(Gpu, InvalidJobsAreErrorsBeforeAnyWork) {
   EXPECT_THROW(retargeter().run({{id, &wrong, 0, -1}}), Error);
   EXPECT_THROW(retargeter().run({{id, &frames, 0, frames.frames + 1}}), Error);
   EXPECT_THROW(retargeter().run({{id, &frames, -1, 2}}), Error);
+  EXPECT_THROW(retargeter().run({{id, &frames, std::numeric_limits<int>::max(), 1}}), Error);  // no int overflow
+  EXPECT_THROW(retargeter().run({{id, &frames, 1, std::numeric_limits<int>::max()}}), Error);
   // An empty job and an empty batch are fine.
   const auto out = retargeter().run({{id, &frames, 3, 0}});
   ASSERT_EQ(out.size(), 1u);
@@ -926,10 +929,21 @@ TEST_F(Gpu, EmbeddingBorrowsTheHostsInstanceAndDevice) {
                              compare(t.character.skeleton, slice(cpu, j.first_frame, j.frame_count), got));
     }
     vkUnmapMemory(host.device, pose_memory);
-    // Afterwards run() writes into the retargeter's own buffer again.
-    EXPECT_GPU_MATCHES_CPU("run() after a host output", compare(t.character.skeleton, cpu, r.run({{id, &frames, 0, -1}})[0]));
     vkDestroyBuffer(host.device, pose_buffer, nullptr);
     vkFreeMemory(host.device, pose_memory, nullptr);
+    // A frame with nothing to retarget, after the host destroyed its buffer: stage({}) records no
+    // dispatch (the descriptor set still names the destroyed buffer until the next run rewrites it).
+    r.stage({});
+    ASSERT_EQ(vkResetFences(host.device, 1, &fence), VK_SUCCESS);
+    ASSERT_EQ(vkResetCommandPool(host.device, pool, 0), VK_SUCCESS);
+    ASSERT_EQ(vkBeginCommandBuffer(cmd, &bi), VK_SUCCESS);
+    r.record(cmd);
+    ASSERT_EQ(vkEndCommandBuffer(cmd), VK_SUCCESS);
+    ASSERT_EQ(vkQueueSubmit(host.queue, 1, &si, fence), VK_SUCCESS);
+    ASSERT_EQ(vkWaitForFences(host.device, 1, &fence, VK_TRUE, UINT64_MAX), VK_SUCCESS);
+    EXPECT_TRUE(r.collect().empty());
+    // Afterwards run() writes into the retargeter's own buffer again.
+    EXPECT_GPU_MATCHES_CPU("run() after a host output", compare(t.character.skeleton, cpu, r.run({{id, &frames, 0, -1}})[0]));
     vkDestroyFence(host.device, fence, nullptr);
     vkDestroyCommandPool(host.device, pool, nullptr);
   }
