@@ -904,15 +904,18 @@ TEST_F(Gpu, EmbeddingBorrowsTheHostsInstanceAndDevice) {
     VkDeviceMemory pose_memory = VK_NULL_HANDLE;
     ASSERT_EQ(vkAllocateMemory(host.device, &mai, nullptr, &pose_memory), VK_SUCCESS);
     ASSERT_EQ(vkBindBufferMemory(host.device, pose_buffer, pose_memory, 0), VK_SUCCESS);
+    // The host records the staged work into its command buffer again, submits and waits.
+    auto record_submit_wait = [&] {
+      bool ok = vkResetFences(host.device, 1, &fence) == VK_SUCCESS && vkResetCommandPool(host.device, pool, 0) == VK_SUCCESS &&
+                vkBeginCommandBuffer(cmd, &bi) == VK_SUCCESS;
+      if (ok) r.record(cmd);
+      ok = ok && vkEndCommandBuffer(cmd) == VK_SUCCESS && vkQueueSubmit(host.queue, 1, &si, fence) == VK_SUCCESS &&
+           vkWaitForFences(host.device, 1, &fence, VK_TRUE, UINT64_MAX) == VK_SUCCESS;
+      return ok;
+    };
     EXPECT_THROW(r.stage(jobs, {pose_buffer, 256, bytes - 16}), Error);  // too small a range
     r.stage(jobs, {pose_buffer, 256, bytes});
-    ASSERT_EQ(vkResetFences(host.device, 1, &fence), VK_SUCCESS);
-    ASSERT_EQ(vkResetCommandPool(host.device, pool, 0), VK_SUCCESS);
-    ASSERT_EQ(vkBeginCommandBuffer(cmd, &bi), VK_SUCCESS);
-    r.record(cmd);
-    ASSERT_EQ(vkEndCommandBuffer(cmd), VK_SUCCESS);
-    ASSERT_EQ(vkQueueSubmit(host.queue, 1, &si, fence), VK_SUCCESS);
-    ASSERT_EQ(vkWaitForFences(host.device, 1, &fence, VK_TRUE, UINT64_MAX), VK_SUCCESS);
+    ASSERT_TRUE(record_submit_wait());
     EXPECT_TRUE(r.collect().empty());
     void* mapped = nullptr;
     ASSERT_EQ(vkMapMemory(host.device, pose_memory, 0, VK_WHOLE_SIZE, 0, &mapped), VK_SUCCESS);
@@ -934,13 +937,7 @@ TEST_F(Gpu, EmbeddingBorrowsTheHostsInstanceAndDevice) {
     // A frame with nothing to retarget, after the host destroyed its buffer: stage({}) records no
     // dispatch (the descriptor set still names the destroyed buffer until the next run rewrites it).
     r.stage({});
-    ASSERT_EQ(vkResetFences(host.device, 1, &fence), VK_SUCCESS);
-    ASSERT_EQ(vkResetCommandPool(host.device, pool, 0), VK_SUCCESS);
-    ASSERT_EQ(vkBeginCommandBuffer(cmd, &bi), VK_SUCCESS);
-    r.record(cmd);
-    ASSERT_EQ(vkEndCommandBuffer(cmd), VK_SUCCESS);
-    ASSERT_EQ(vkQueueSubmit(host.queue, 1, &si, fence), VK_SUCCESS);
-    ASSERT_EQ(vkWaitForFences(host.device, 1, &fence, VK_TRUE, UINT64_MAX), VK_SUCCESS);
+    ASSERT_TRUE(record_submit_wait());
     EXPECT_TRUE(r.collect().empty());
     // Afterwards run() writes into the retargeter's own buffer again.
     EXPECT_GPU_MATCHES_CPU("run() after a host output", compare(t.character.skeleton, cpu, r.run({{id, &frames, 0, -1}})[0]));
