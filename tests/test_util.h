@@ -10,28 +10,11 @@
 
 #include "chainshift/clip.h"
 #include "chainshift/skeleton.h"
+#include "test_files.h"
 
 namespace chainshift::testing {
 
 inline std::string data_path(const std::string& name) { return std::string(CHAINSHIFT_TEST_DATA_DIR) + "/" + name; }
-
-// A fresh, empty folder under the system temp dir, removed when the object dies.
-struct TempDir {
-  std::filesystem::path path;
-  TempDir() {
-    const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
-    path = std::filesystem::temp_directory_path() /
-           ("chainshift_" + std::string(info ? info->test_suite_name() : "t") + "_" + (info ? info->name() : "x") + "_" +
-            std::to_string(::getpid()));
-    std::filesystem::remove_all(path);
-    std::filesystem::create_directories(path);
-  }
-  ~TempDir() {
-    std::error_code ec;
-    std::filesystem::remove_all(path, ec);
-  }
-  std::string file(const std::string& name) const { return (path / name).string(); }
-};
 
 // World joint positions of every frame: out[frame][joint].
 inline std::vector<std::vector<glm::vec3>> world_positions(const Skeleton& s, const DenseClip& d) {
@@ -70,5 +53,34 @@ inline std::vector<std::pair<int, int>> joints_by_name(const Skeleton& a, const 
       EXPECT_LE(d_, (tol_of_height) * (height)) << "frame " << f_ << ": " << d_ / (height) << " of height"; \
     }                                                                                             \
   } while (0)
+
+inline void expect_vec3_near(const glm::vec3& a, const glm::vec3& b, float tol) {
+  EXPECT_NEAR(a.x, b.x, tol);
+  EXPECT_NEAR(a.y, b.y, tol);
+  EXPECT_NEAR(a.z, b.z, tol);
+}
+
+inline void expect_mat4_near(const glm::mat4& a, const glm::mat4& b, float tol) {
+  for (int c = 0; c < 4; ++c)
+    for (int r = 0; r < 4; ++r) EXPECT_NEAR(a[c][r], b[c][r], tol) << "column " << c << " row " << r;
+}
+
+// Every bundled character file of tests/data, with the skinned file of the same rig for a clip-only one.
+struct BundledFile {
+  const char* file;
+  const char* reference;  // or nullptr
+};
+inline constexpr BundledFile kBundledFiles[] = {
+    {"cmu_01_01.bvh", nullptr},
+    {"cesiumman_walk.bvh", nullptr},
+    {"fox_run.bvh", nullptr},
+    {"cesiumman/CesiumMan.gltf", nullptr},
+    {"Fox.glb", nullptr},
+    {"RobotExpressive.glb", nullptr},
+    {"kaykit_mannequin/manny_med_mod.gltf", nullptr},
+    {"KayKit_Rig_Medium_MovementBasic.glb", "kaykit_mannequin/manny_med_mod.gltf"},
+    {"rigify_human.glb", nullptr},
+    {"rigify_basic_human_tpose_cm.glb", nullptr},
+};
 
 }  // namespace chainshift::testing

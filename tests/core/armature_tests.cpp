@@ -561,22 +561,6 @@ TEST(ArmatureRealFiles, KayKitHandSlotsAreControlBonesOnlyWithTheMannequinAsRefe
 
 // ---- Canonical frame (METHOD §1) ----
 
-struct BundledFile {
-  const char* file;
-  const char* reference;  // skinned file of the same rig, or nullptr
-};
-const BundledFile kBundled[] = {
-    {"cmu_01_01.bvh", nullptr},
-    {"cesiumman_walk.bvh", nullptr},
-    {"fox_run.bvh", nullptr},
-    {"cesiumman/CesiumMan.gltf", nullptr},
-    {"Fox.glb", nullptr},
-    {"RobotExpressive.glb", nullptr},
-    {"kaykit_mannequin/manny_med_mod.gltf", nullptr},
-    {"KayKit_Rig_Medium_MovementBasic.glb", "kaykit_mannequin/manny_med_mod.gltf"},
-    {"rigify_human.glb", nullptr},
-    {"rigify_basic_human_tpose_cm.glb", nullptr},
-};
 
 void expect_axis(const glm::vec3& v, const glm::vec3& axis, const std::string& what) {
   EXPECT_NEAR(v.x, axis.x, 1e-5f) << what;
@@ -585,7 +569,7 @@ void expect_axis(const glm::vec3& v, const glm::vec3& axis, const std::string& w
 }
 
 TEST(CanonicalFrame, EveryBundledCharacterFacesPlusZ) {
-  for (const BundledFile& f : kBundled) {
+  for (const testing::BundledFile& f : testing::kBundledFiles) {
     SCOPED_TRACE(f.file);
     const Character ch = load_or_fail(f.file);
     Character reference;

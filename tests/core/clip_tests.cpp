@@ -14,10 +14,14 @@
 #include <glm/gtc/matrix_transform.hpp>
 #include <glm/gtc/quaternion.hpp>
 
+#include "../test_util.h"
 #include "chainshift/skeleton.h"
 
 namespace chainshift {
 namespace {
+
+using testing::expect_mat4_near;
+using testing::expect_vec3_near;
 
 constexpr float kPi = 3.14159265358979f;
 float radians(float degrees) { return degrees * kPi / 180.0f; }
@@ -78,16 +82,6 @@ bool same_rotation(const glm::quat& a, const glm::quat& b, float tol = 1e-5f) {
   return std::abs(std::abs(glm::dot(a, b)) - 1.0f) <= tol;
 }
 
-void expect_vec3_near(const glm::vec3& a, const glm::vec3& b, float tol) {
-  EXPECT_NEAR(a.x, b.x, tol);
-  EXPECT_NEAR(a.y, b.y, tol);
-  EXPECT_NEAR(a.z, b.z, tol);
-}
-
-void expect_mat4_near(const glm::mat4& a, const glm::mat4& b, float tol) {
-  for (int c = 0; c < 4; ++c)
-    for (int r = 0; r < 4; ++r) EXPECT_NEAR(a[c][r], b[c][r], tol) << "column " << c << " row " << r;
-}
 
 // Rotation angle about +Z (degrees) of a rotation known to be about Z.
 float z_angle_degrees(const glm::quat& q) {

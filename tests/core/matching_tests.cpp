@@ -48,29 +48,13 @@ Loaded load_rig(const std::string& file, const char* reference = nullptr, const 
 const char* kMannequin = "kaykit_mannequin/manny_med_mod.gltf";
 const char* kKayKitAnim = "KayKit_Rig_Medium_MovementBasic.glb";
 
-struct BundledFile {
-  const char* file;
-  const char* reference;
-};
-const BundledFile kBundled[] = {
-    {"cmu_01_01.bvh", nullptr},
-    {"cesiumman_walk.bvh", nullptr},
-    {"fox_run.bvh", nullptr},
-    {"cesiumman/CesiumMan.gltf", nullptr},
-    {"Fox.glb", nullptr},
-    {"RobotExpressive.glb", nullptr},
-    {"kaykit_mannequin/manny_med_mod.gltf", nullptr},
-    {kKayKitAnim, kMannequin},
-    {"rigify_human.glb", nullptr},
-    {"rigify_basic_human_tpose_cm.glb", nullptr},
-};
 
 std::string chain_name(const Rig& rig, int chain) { return chain < 0 ? "-" : rig.armature.chains[chain].name; }
 
 // ---- METHOD §7.2 ----
 
 TEST(MatchChains, SelfMatchIsTheIdentity) {
-  for (const BundledFile& f : kBundled) {
+  for (const testing::BundledFile& f : testing::kBundledFiles) {
     SCOPED_TRACE(f.file);
     const Loaded l = load_rig(f.file, f.reference);
     const ChainMapping m = match_chains(l.rig, l.rig);

@@ -30,13 +30,8 @@ namespace fs = std::filesystem;
 using nlohmann::json;
 using testing::data_path;
 using testing::TempDir;
+using testing::read_all;
 
-std::string read_bytes(const fs::path& path) {
-  std::ifstream in(path, std::ios::binary);
-  std::ostringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
 
 void write_bytes(const fs::path& path, const std::string& bytes) {
   std::ofstream out(path, std::ios::binary | std::ios::trunc);
@@ -112,8 +107,8 @@ std::string lower(std::string s) {
 class Corpus {
  public:
   explicit Corpus(const fs::path& root) : root_(root) {
-    fox_ = read_bytes(data_path("Fox.glb"));
-    cesium_ = json::parse(read_bytes(data_path("cesiumman/CesiumMan.gltf")));
+    fox_ = read_all(data_path("Fox.glb"));
+    cesium_ = json::parse(read_all(data_path("cesiumman/CesiumMan.gltf")));
   }
   const std::vector<Case>& cases() const { return cases_; }
 
@@ -233,7 +228,7 @@ void build_corpus(Corpus& c) {
   });
 
   // JSON that does not parse.
-  const std::string cesium_text = read_bytes(data_path("cesiumman/CesiumMan.gltf"));
+  const std::string cesium_text = read_all(data_path("cesiumman/CesiumMan.gltf"));
   c.cesium("json_truncated", {"JSON"}, [](json&) {}, [&](std::string& t) { t = cesium_text.substr(0, cesium_text.size() / 2); });
   c.cesium("json_garbage", {"JSON"}, [](json&) {}, [](std::string& t) { t = "this is not glTF {{{ ]]"; });
   c.cesium("json_empty", {"JSON", "empty"}, [](json&) {}, [](std::string& t) { t.clear(); });
@@ -304,24 +299,24 @@ void build_corpus(Corpus& c) {
   c.cesium("translation_short", {"node 5", "translation"}, [](json& d) { d["nodes"][5]["translation"].erase(2); });
   c.cesium("rotation_zero", {"node 5", "quaternion"}, [](json& d) { d["nodes"][5]["rotation"] = json::array({0, 0, 0, 0}); });
   c.cesium("ibm_nan", {"inverseBindMatrices"}, [](json&) {}, {}, [](const json& d, const fs::path& folder) {
-    std::string bin = read_bytes(folder / "CesiumMan_data.bin");
+    std::string bin = read_all(folder / "CesiumMan_data.bin");
     put_float(bin, element_offset(d, d["skins"][0]["inverseBindMatrices"], 2) + 4 * 12,
               std::numeric_limits<float>::quiet_NaN());
     write_bytes(folder / "CesiumMan_data.bin", bin);
   });
   c.cesium("ibm_inf", {"inverseBindMatrices"}, [](json&) {}, {}, [](const json& d, const fs::path& folder) {
-    std::string bin = read_bytes(folder / "CesiumMan_data.bin");
+    std::string bin = read_all(folder / "CesiumMan_data.bin");
     put_float(bin, element_offset(d, d["skins"][0]["inverseBindMatrices"], 4) + 4 * 5,
               std::numeric_limits<float>::infinity());
     write_bytes(folder / "CesiumMan_data.bin", bin);
   });
   c.cesium("ibm_singular", {"inverse bind matrix"}, [](json&) {}, {}, [](const json& d, const fs::path& folder) {
-    std::string bin = read_bytes(folder / "CesiumMan_data.bin");
+    std::string bin = read_all(folder / "CesiumMan_data.bin");
     for (int i = 0; i < 16; ++i) put_float(bin, element_offset(d, d["skins"][0]["inverseBindMatrices"], 3) + 4 * i, 0.0f);
     write_bytes(folder / "CesiumMan_data.bin", bin);
   });
   c.cesium("ibm_projective", {"inverse bind matrix"}, [](json&) {}, {}, [](const json& d, const fs::path& folder) {
-    std::string bin = read_bytes(folder / "CesiumMan_data.bin");
+    std::string bin = read_all(folder / "CesiumMan_data.bin");
     put_float(bin, element_offset(d, d["skins"][0]["inverseBindMatrices"], 3) + 4 * 3, 0.5f);
     write_bytes(folder / "CesiumMan_data.bin", bin);
   });
@@ -355,7 +350,7 @@ void build_corpus(Corpus& c) {
   c.cesium("animation_path", {"animation 0", "path"},
            [](json& d) { d["animations"][0]["channels"][0]["target"]["path"] = "position"; });
   c.cesium("key_times_equal", {"increasing"}, [](json&) {}, {}, [](const json& d, const fs::path& folder) {
-    std::string bin = read_bytes(folder / "CesiumMan_data.bin");
+    std::string bin = read_all(folder / "CesiumMan_data.bin");
     const int input = d["animations"][0]["samplers"][0]["input"];
     float first;
     std::memcpy(&first, bin.data() + element_offset(d, input, 0), 4);
@@ -363,7 +358,7 @@ void build_corpus(Corpus& c) {
     write_bytes(folder / "CesiumMan_data.bin", bin);
   });
   c.cesium("key_times_decreasing", {"increasing"}, [](json&) {}, {}, [](const json& d, const fs::path& folder) {
-    std::string bin = read_bytes(folder / "CesiumMan_data.bin");
+    std::string bin = read_all(folder / "CesiumMan_data.bin");
     put_float(bin, element_offset(d, d["animations"][0]["samplers"][0]["input"], 20), 0.01f);
     write_bytes(folder / "CesiumMan_data.bin", bin);
   });
@@ -432,7 +427,7 @@ TEST(GltfBroken, AMissingTextureIsANoteAndIsWrittenBackAsAReference) {
   fs::create_directories(dir.path / "out");
   ASSERT_TRUE(io::write_gltf(c, {}, dir.file("out/man.gltf")).ok());
   EXPECT_FALSE(fs::exists(dir.path / "out" / "CesiumMan_img0.jpg"));  // no empty stand-in
-  const json doc = json::parse(read_bytes(dir.path / "out" / "man.gltf"));
+  const json doc = json::parse(read_all(dir.path / "out" / "man.gltf"));
   EXPECT_EQ(doc["images"][0]["uri"], "CesiumMan_img0.jpg");
   ASSERT_TRUE(io::write_gltf(c, {}, dir.file("out/man.glb")).ok());
 }
@@ -475,7 +470,7 @@ TEST(GltfWriteFailure, AFailedMoveIntoPlaceLeavesNoPartialFileAndNoTemporaryFold
   ASSERT_FALSE(gltf.ok());
   EXPECT_NE(std::string(gltf.error().what()).find("out.bin"), std::string::npos) << gltf.error().what();
   EXPECT_EQ(listing(dir.path), (std::set<std::string>{"out.glb", "out.bin", "out.gltf"}));
-  EXPECT_TRUE(read_bytes(dir.path / "out.gltf") == "older");
+  EXPECT_TRUE(read_all(dir.path / "out.gltf") == "older");
 
   // The texture's name is taken by a folder: nothing new again, and an older out.bin is kept too.
   fs::remove_all(dir.path / "out.bin");
@@ -484,8 +479,8 @@ TEST(GltfWriteFailure, AFailedMoveIntoPlaceLeavesNoPartialFileAndNoTemporaryFold
   const io::Status image = io::write_gltf(c, {}, dir.file("out.gltf"));
   ASSERT_FALSE(image.ok());
   EXPECT_EQ(listing(dir.path), (std::set<std::string>{"out.glb", "out.bin", "out.gltf", "CesiumMan_img0.jpg"}));
-  EXPECT_TRUE(read_bytes(dir.path / "out.gltf") == "older");
-  EXPECT_TRUE(read_bytes(dir.path / "out.bin") == "older bin");
+  EXPECT_TRUE(read_all(dir.path / "out.gltf") == "older");
+  EXPECT_TRUE(read_all(dir.path / "out.bin") == "older bin");
 }
 
 TEST(GltfWriteFailure, ATemporaryFolderThatCannotBeMadeIsAnError) {

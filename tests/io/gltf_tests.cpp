@@ -28,13 +28,8 @@ namespace fs = std::filesystem;
 using nlohmann::json;
 using testing::data_path;
 using testing::TempDir;
+using testing::read_all;
 
-std::string read_bytes(const fs::path& path) {
-  std::ifstream in(path, std::ios::binary);
-  std::ostringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
 
 // A glTF container opened without tinygltf, so the checks below do not share the reader's code:
 // the JSON document and every buffer's bytes (GLB BIN chunk or external .bin).
@@ -53,7 +48,7 @@ uint32_t le32(const std::string& b, size_t at) {
 RawGltf open_raw(const std::string& path) {
   RawGltf raw;
   raw.folder = fs::path(path).parent_path();
-  const std::string bytes = read_bytes(path);
+  const std::string bytes = read_all(path);
   std::string bin;
   if (fs::path(path).extension() == ".glb") {
     EXPECT_GE(bytes.size(), 20u) << path;
@@ -73,7 +68,7 @@ RawGltf open_raw(const std::string& path) {
     } else {
       const std::string uri = b["uri"];
       EXPECT_NE(uri.rfind("data:", 0), 0u) << "data URIs are not used by the test files";
-      raw.buffers.push_back(read_bytes(raw.folder / uri));
+      raw.buffers.push_back(read_all(raw.folder / uri));
     }
   }
   return raw;
@@ -88,7 +83,7 @@ std::string image_bytes(const RawGltf& raw, int i) {
   }
   const std::string uri = image["uri"];
   EXPECT_TRUE(fs::is_regular_file(raw.folder / uri)) << (raw.folder / uri);
-  return read_bytes(raw.folder / uri);
+  return read_all(raw.folder / uri);
 }
 
 // Accessor elements as floats (enough of the spec for JOINTS_n and WEIGHTS_n).
@@ -462,7 +457,7 @@ TEST(GltfWrite, SecondBufferAndImageNamesThatNeedCare) {
   // (with a space, %-escaped in the URI) in different folders.
   TempDir dir;
   const fs::path in = dir.path / "in", out = dir.path / "out";
-  const std::string jpg = read_bytes(data_path("cesiumman/CesiumMan_img0.jpg"));
+  const std::string jpg = read_all(data_path("cesiumman/CesiumMan_img0.jpg"));
   const std::string other = jpg + "other";
   fs::create_directories(in / "sub dir");
   fs::create_directories(in / "other");
@@ -471,7 +466,7 @@ TEST(GltfWrite, SecondBufferAndImageNamesThatNeedCare) {
   write_bytes(in / "sub dir" / "Cesium Man.jpg", jpg);
   write_bytes(in / "other" / "Cesium Man.jpg", other);
   write_bytes(in / "extra.bin", jpg);
-  json doc = json::parse(read_bytes(data_path("cesiumman/CesiumMan.gltf")));
+  json doc = json::parse(read_all(data_path("cesiumman/CesiumMan.gltf")));
   doc["images"] = json::array({{{"uri", "sub%20dir/Cesium%20Man.jpg"}},
                                {{"uri", "other/Cesium%20Man.jpg"}},
                                {{"bufferView", doc["bufferViews"].size()}, {"mimeType", "image/jpeg"}}});
@@ -484,13 +479,13 @@ TEST(GltfWrite, SecondBufferAndImageNamesThatNeedCare) {
   ASSERT_TRUE(io::write_gltf(c, {}, (out / "my model.gltf").string()).ok());
   EXPECT_EQ(listing(out), (std::set<std::string>{"my model.gltf", "my model.bin", "my model_1.bin", "Cesium Man.jpg",
                                                  "Cesium Man_1.jpg"}));
-  const json written = json::parse(read_bytes(out / "my model.gltf"));
+  const json written = json::parse(read_all(out / "my model.gltf"));
   EXPECT_EQ(written["buffers"][0]["uri"], "my%20model.bin");
   EXPECT_EQ(written["buffers"][1]["uri"], "my%20model_1.bin");
   EXPECT_EQ(written["images"][0]["uri"], "Cesium%20Man.jpg");
   EXPECT_EQ(written["images"][1]["uri"], "Cesium%20Man_1.jpg");
-  EXPECT_TRUE(read_bytes(out / "Cesium Man.jpg") == jpg);
-  EXPECT_TRUE(read_bytes(out / "Cesium Man_1.jpg") == other);
+  EXPECT_TRUE(read_all(out / "Cesium Man.jpg") == jpg);
+  EXPECT_TRUE(read_all(out / "Cesium Man_1.jpg") == other);
   const Character again = load((out / "my model.gltf").string());
   EXPECT_FALSE(has_note(again, "cannot be read"));
   EXPECT_EQ(again.skeleton.names, c.skeleton.names);
@@ -508,10 +503,10 @@ TEST(GltfWrite, SecondBufferAndImageNamesThatNeedCare) {
 TEST(GltfWrite, CesiumManTextureIsCopiedBesideTheGltfAndEmbeddedInTheGlb) {
   TempDir dir;
   const Character c = load(data_path("cesiumman/CesiumMan.gltf"));
-  const std::string jpg = read_bytes(data_path("cesiumman/CesiumMan_img0.jpg"));
+  const std::string jpg = read_all(data_path("cesiumman/CesiumMan_img0.jpg"));
   ASSERT_GT(jpg.size(), 1000u);
   ASSERT_TRUE(io::write_gltf(c, {}, dir.file("man.gltf")).ok());
-  EXPECT_EQ(read_bytes(dir.path / "CesiumMan_img0.jpg"), jpg);
+  EXPECT_EQ(read_all(dir.path / "CesiumMan_img0.jpg"), jpg);
   EXPECT_TRUE(fs::is_regular_file(dir.path / "man.bin"));
   ASSERT_TRUE(io::write_gltf(c, {}, dir.file("man.glb")).ok());
   const RawGltf glb = open_raw(dir.file("man.glb"));
