@@ -168,9 +168,8 @@ struct BakeContext {
 // A job read, matched and compiled: every clip's plan and dense source frames, then its results.
 struct PreparedJob {
   std::shared_ptr<const Character> target;
-  std::vector<std::string> clip_names;
-  std::vector<RetargetPlan> plans;
-  std::vector<DenseClip> frames, results;
+  std::vector<ClipWork> clips;
+  std::vector<DenseClip> results;  // per clip, once run
 };
 
 PreparedJob prepare_job(BakeContext& ctx, const Job& job) {
@@ -189,16 +188,8 @@ PreparedJob prepare_job(BakeContext& ctx, const Job& job) {
   for (const std::string& name : io::settings_chains_unknown_to(ctx.settings, t))
     throw Error(a.settings + ": settings name unknown target chain '" + name + "' (target " + job.target + ")");
   const ChainMapping mapping = match_chains(s, t);
-  for (const Clip& clip : source.clips) {
-    try {
-      p.plans.push_back(compile_plan(s, t, mapping, ctx.settings, &clip));
-    } catch (const Error& e) {
-      throw Error(job.source + " -> " + job.target + ": clip '" + clip.name + "': " + e.what());
-    }
-    p.clip_names.push_back(clip.name);
-    p.frames.push_back(ctx.settings.fps > 0.0f ? sample_dense_at_rate(source.skeleton, clip, ctx.settings.fps)
-                                               : sample_dense(source.skeleton, clip));
-  }
+  for (const Clip& clip : source.clips)
+    p.clips.push_back(prepare_clip(s, t, mapping, ctx.settings, source.skeleton, clip, job.source, job.target));
   return p;
 }
 
@@ -210,17 +201,17 @@ void write_job(BakeContext& ctx, const Job& job, const PreparedJob& p, JobResult
   std::set<std::string> used_names;
   try {
     for (size_t c = 0; c < p.results.size(); ++c) {
-      const std::string& clip_name = p.clip_names[c];
+      const std::string& clip_name = p.clips[c].name;
       if (bvh) {
         std::string name = file_safe(clip_name);
         for (int k = 2; !used_names.insert(name).second; ++k) name = file_safe(clip_name) + "_" + std::to_string(k);
         const std::string out = job.output_stem + "__" + name + ".bvh";
         io::write_bvh(target.skeleton, p.results[c], out).take();
         r.outputs.push_back(out);
-        r.clips.push_back({clip_name, out, p.frames[c].frames});
+        r.clips.push_back({clip_name, out, p.clips[c].frames.frames});
       } else {
         baked.push_back(clip_from_dense(target.skeleton, clip_name, p.results[c]));
-        r.clips.push_back({clip_name, "", p.frames[c].frames});
+        r.clips.push_back({clip_name, "", p.clips[c].frames.frames});
       }
     }
     if (!bvh) {
@@ -368,7 +359,9 @@ void run_bake(const BakeArgs& a) {
       job_start[i] = std::chrono::steady_clock::now();
       try {
         PreparedJob p = prepare_job(ctx, mine[i]);
-        for (size_t c = 0; c < p.plans.size(); ++c) p.results.push_back(retarget_clip(p.plans[c], ctx.settings, p.frames[c], ctx.clip_threads));
+        std::vector<DeviceWork> work;
+        append_work(p.clips, ctx.settings, &work);
+        p.results = device->run(work, ctx.clip_threads, nullptr);
         write_job(ctx, mine[i], p, results[i]);
         results[i].ok = true;
       } catch (const std::exception& e) {
@@ -390,8 +383,7 @@ void run_bake(const BakeArgs& a) {
       });
       std::vector<DeviceWork> work;
       for (auto& p : prepared)
-        if (p)
-          for (size_t c = 0; c < p->plans.size(); ++c) work.push_back({&p->plans[c], &ctx.settings, &p->frames[c]});
+        if (p) append_work(p->clips, ctx.settings, &work);
       try {
         std::vector<std::string> notes;
         std::vector<DenseClip> out = device->run(work, 0, &notes);
@@ -399,7 +391,7 @@ void run_bake(const BakeArgs& a) {
         size_t k = 0;
         for (auto& p : prepared)
           if (p)
-            for (size_t c = 0; c < p->plans.size(); ++c) p->results.push_back(std::move(out[k++]));
+            for (size_t c = 0; c < p->clips.size(); ++c) p->results.push_back(std::move(out[k++]));
       } catch (const std::exception&) {
         // One job's clip can fail the batch (a clip too long for the device's buffers): each job
         // again on its own, so only the jobs that fail alone fail.
@@ -408,7 +400,7 @@ void run_bake(const BakeArgs& a) {
           if (!p) continue;
           try {
             std::vector<DeviceWork> own;
-            for (size_t c = 0; c < p->plans.size(); ++c) own.push_back({&p->plans[c], &ctx.settings, &p->frames[c]});
+            append_work(p->clips, ctx.settings, &own);
             std::vector<std::string> notes;
             p->results = device->run(own, 0, &notes);
             for (const auto& n : notes) device_notes.insert(n);

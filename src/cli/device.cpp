@@ -87,6 +87,24 @@ class GpuDevice final : public Device {
 
 }  // namespace
 
+ClipWork prepare_clip(const Rig& source, const Rig& target, const ChainMapping& mapping, const RetargetSettings& settings,
+                      const Skeleton& source_skeleton, const Clip& clip, const std::string& source_file,
+                      const std::string& target_file) {
+  ClipWork w;
+  w.name = clip.name;
+  try {
+    w.plan = compile_plan(source, target, mapping, settings, &clip);
+  } catch (const Error& e) {
+    throw Error(source_file + " -> " + target_file + ": clip '" + clip.name + "': " + e.what());
+  }
+  w.frames = settings.fps > 0.0f ? sample_dense_at_rate(source_skeleton, clip, settings.fps) : sample_dense(source_skeleton, clip);
+  return w;
+}
+
+void append_work(const std::vector<ClipWork>& clips, const RetargetSettings& settings, std::vector<DeviceWork>* work) {
+  for (const ClipWork& c : clips) work->push_back({&c.plan, &settings, &c.frames});
+}
+
 std::unique_ptr<Device> Device::open(const std::string& choice) {
   if (choice != "cpu" && choice != "gpu" && choice != "auto") throw Error("--device: '" + choice + "' is not one of cpu, gpu, auto");
   if (choice == "cpu") return std::make_unique<CpuDevice>("");

@@ -12,6 +12,7 @@
 #include <string>
 #include <vector>
 
+#include "chainshift/matching.h"
 #include "chainshift/retarget.h"
 
 namespace chainshift::cli {
@@ -22,6 +23,21 @@ struct DeviceWork {
   const RetargetSettings* settings = nullptr;
   const DenseClip* frames = nullptr;
 };
+
+// One clip's plan and dense source frames (sampled at settings.fps when > 0): what a device runs.
+struct ClipWork {
+  std::string name;
+  RetargetPlan plan;
+  DenseClip frames;
+};
+
+// compile_plan + sampling for one clip; an Error names both files and the clip.
+ClipWork prepare_clip(const Rig& source, const Rig& target, const ChainMapping& mapping, const RetargetSettings& settings,
+                      const Skeleton& source_skeleton, const Clip& clip, const std::string& source_file,
+                      const std::string& target_file);
+
+// One DeviceWork per clip, appended to *work (the clips must stay where they are during run()).
+void append_work(const std::vector<ClipWork>& clips, const RetargetSettings& settings, std::vector<DeviceWork>* work);
 
 class Device {
  public:
@@ -34,7 +50,8 @@ class Device {
   virtual std::string description() const = 0;
   // Every work item, in order (on the GPU: one batch, one submission when the buffers allow).
   // `threads` is for the CPU (0: all cores). Messages a user must see (a plan run on the CPU
-  // instead) are appended to *notes. Not thread-safe.
+  // instead) are appended to *notes (may be null). The CPU device may run on several threads at
+  // once (bake's workers); the GPU device one call at a time.
   virtual std::vector<DenseClip> run(const std::vector<DeviceWork>& work, int threads, std::vector<std::string>* notes) = 0;
 };
 

@@ -115,20 +115,13 @@ void run_retarget(const RetargetArgs& a) {
   const auto start = std::chrono::steady_clock::now();
   const std::unique_ptr<Device> device = Device::open(a.device);
   const double device_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
-  std::vector<RetargetPlan> plans(clips.size());
-  std::vector<DenseClip> frames(clips.size());
-  std::vector<DeviceWork> work(clips.size());
-  for (size_t c = 0; c < clips.size(); ++c) {
-    const Clip* clip = clips[c];
-    try {
-      plans[c] = compile_plan(s, t, mapping, settings, clip);
-    } catch (const Error& e) {
-      throw Error(a.source + " -> " + a.target + ": clip '" + clip->name + "': " + e.what());
-    }
-    for (const auto& n : plans[c].notes) note(n);
-    frames[c] = settings.fps > 0.0f ? sample_dense_at_rate(source.skeleton, *clip, settings.fps) : sample_dense(source.skeleton, *clip);
-    work[c] = {&plans[c], &settings, &frames[c]};
+  std::vector<ClipWork> prepared;
+  for (const Clip* clip : clips) {
+    prepared.push_back(prepare_clip(s, t, mapping, settings, source.skeleton, *clip, a.source, a.target));
+    for (const auto& n : prepared.back().plan.notes) note(n);
   }
+  std::vector<DeviceWork> work;
+  append_work(prepared, settings, &work);
   const auto run_start = std::chrono::steady_clock::now();
   std::vector<std::string> device_notes;
   std::vector<DenseClip> results_frames = device->run(work, a.threads, &device_notes);
@@ -147,7 +140,7 @@ void run_retarget(const RetargetArgs& a) {
     } else {
       bvh_frames = std::move(results_frames[c]);
     }
-    results.push_back({clip->name, frames[c].frames});
+    results.push_back({clip->name, prepared[c].frames.frames});
   }
   if (kind == OutputKind::kGltf)
     io::write_gltf(target, baked, a.output).take();
