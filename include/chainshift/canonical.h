@@ -21,6 +21,7 @@
 
 #include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include <glm/glm.hpp>
@@ -44,6 +45,12 @@ struct CanonicalFrame {
   float height = 1.0f;         // world units
   float metres_per_unit = 1.0f;
   bool forward_from_cue = false;  // false: fell back to the file convention or an override
+  // Mean distance from each joint's mirror image to its nearest look-alike, in heights (0: a perfect
+  // mirror; see symmetry_normal in canonical.cpp).
+  float symmetry_cost = 0.0f;
+  // The facing cues and what each voted, in heights along the chosen forward axis before its sign
+  // was taken: toes, knees, head, poles (and names when geometry left a tie).
+  std::vector<std::pair<std::string, float>> facing_votes;
   std::vector<std::string> notes;
 
   glm::vec3 point(const glm::vec3& world) const { return rotation * (world - origin) / height; }

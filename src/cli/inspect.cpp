@@ -80,7 +80,10 @@ void run_inspect(const InspectOptions& o) {
                       {"forward", {frame.forward.x, frame.forward.y, frame.forward.z}},
                       {"left", {frame.left.x, frame.left.y, frame.left.z}},
                       {"height", frame.height},
-                      {"forward_from_cue", frame.forward_from_cue}};
+                      {"forward_from_cue", frame.forward_from_cue},
+                      {"symmetry_cost", frame.symmetry_cost},
+                      {"facing_votes", nlohmann::json::object()}};
+    for (const auto& [cue, vote] : frame.facing_votes) j["canonical"]["facing_votes"][cue] = vote;
     j["notes"] = ch.notes;
     std::cout << j.dump(2) << "\n";
     return;
@@ -113,6 +116,9 @@ void run_inspect(const InspectOptions& o) {
     std::printf("\n");
   }
   for (const auto& n : ch.notes) std::printf("note: %s\n", n.c_str());
+  std::printf("facing votes (heights, + = the facing shown):");
+  for (const auto& [cue, vote] : frame.facing_votes) std::printf(" %s %+.3f", cue.c_str(), vote);
+  std::printf("; mirror cost %.4f\n", frame.symmetry_cost);
   for (const auto& n : frame.notes) std::printf("note: %s\n", n.c_str());
 }
 

@@ -1,0 +1,125 @@
+#!/usr/bin/env python3
+"""Retargets every pair of the quality study with the default command (no mapping, no hint files)
+and scores each output with the independent evaluator; prints the README's quality table.
+
+    /usr/bin/python3 scripts/quality_table.py [--eval ../shared/eval] [--exe build/chainshift]
+                                              [--out out/quality] [--json FILE] [--only SUBSTRING]
+
+The evaluator (Python + numpy, no code shared with the engine) is not part of this repository: it
+lives in the team's shared folder; pass its location with --eval. Every pair is run exactly as a
+user runs `chainshift retarget SOURCE TARGET -o OUT --clip CLIP`.
+"""
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import time
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+D = "tests/data"
+Q = "tests/data/quaternius"
+
+# (label, kind, source file, source clip or None, target file). kind: humanoid or creature, which
+# decides the targets (issue 11: humanoid mean <= 2, p95 <= 10 deg; creature mean <= 5, p95 <= 15).
+PAIRS = [
+    ("cmu_01_01 -> CesiumMan", "humanoid", f"{D}/cmu_01_01.bvh", None, f"{D}/cesiumman/CesiumMan.gltf"),
+    ("cmu_01_01 -> rigify_human", "humanoid", f"{D}/cmu_01_01.bvh", None, f"{D}/rigify_human.glb"),
+    ("cmu_01_01 -> rigify_basic", "humanoid", f"{D}/cmu_01_01.bvh", None, f"{D}/rigify_basic_human_tpose_cm.glb"),
+    ("cmu_01_01 -> RobotExpressive", "humanoid", f"{D}/cmu_01_01.bvh", None, f"{D}/RobotExpressive.glb"),
+    ("cmu_01_01 -> KayKit mannequin", "humanoid", f"{D}/cmu_01_01.bvh", None, f"{D}/kaykit_mannequin/manny_med_mod.gltf"),
+    ("KayKit Walking_A -> CesiumMan", "humanoid", f"{D}/KayKit_Rig_Medium_MovementBasic.glb", "Rig_Medium|Walking_A", f"{D}/cesiumman/CesiumMan.gltf"),
+    ("KayKit Walking_A -> RobotExpressive", "humanoid", f"{D}/KayKit_Rig_Medium_MovementBasic.glb", "Rig_Medium|Walking_A", f"{D}/RobotExpressive.glb"),
+    ("KayKit Walking_A -> rigify_human", "humanoid", f"{D}/KayKit_Rig_Medium_MovementBasic.glb", "Rig_Medium|Walking_A", f"{D}/rigify_human.glb"),
+    ("cmu_01_01 -> Adventurer_Man", "humanoid", f"{D}/cmu_01_01.bvh", None, f"{Q}/Adventurer_Man.glb"),
+    ("cmu_01_01 -> George", "humanoid", f"{D}/cmu_01_01.bvh", None, f"{Q}/George.glb"),
+    ("George Walk -> CesiumMan", "humanoid", f"{Q}/George.glb", "Walk", f"{D}/cesiumman/CesiumMan.gltf"),
+    ("Trex Run -> rigify_human", "creature", f"{Q}/Trex.glb", "Armature|TRex_Run", f"{D}/rigify_human.glb"),
+    ("Fox Run -> Wolf", "creature", f"{D}/Fox.glb", "Run", f"{Q}/Wolf.glb"),
+    ("Wolf Gallop -> Horse", "creature", f"{Q}/Wolf.glb", "AnimalArmature|Gallop", f"{Q}/Horse.glb"),
+    ("Horse Gallop -> Stag", "creature", f"{Q}/Horse.glb", "AnimalArmature|Gallop", f"{Q}/Stag.glb"),
+    ("Stag Walk -> Fox", "creature", f"{Q}/Stag.glb", "AnimalArmature|Walk", f"{D}/Fox.glb"),
+    ("Apatosaurus Walk -> Horse", "creature", f"{Q}/Apatosaurus.glb", "Armature|Apatosaurus_Walk", f"{Q}/Horse.glb"),
+]
+
+LIMITS = {"humanoid": (2.0, 10.0), "creature": (5.0, 15.0)}
+DRIFT_LIMIT = 1e-5
+GROUND_LIMIT = 0.03
+
+
+def clip_of_source(path, clip):
+    if clip:
+        return clip
+    return None  # a BVH has one clip
+
+
+def run(cmd):
+    return subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True)
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--eval", default=os.path.join(ROOT, "..", "shared", "eval"))
+    ap.add_argument("--exe", default=os.path.join(ROOT, "build", "chainshift"))
+    ap.add_argument("--out", default=os.path.join(ROOT, "out", "quality"))
+    ap.add_argument("--json", default=None, help="also write every evaluator report to this file")
+    ap.add_argument("--only", default=None, help="run only the pairs whose label contains this text")
+    ap.add_argument("--max-frames", type=int, default=400, help="evaluate at most N evenly spaced frames (default 400)")
+    a = ap.parse_args()
+    evaluate = os.path.join(a.eval, "evaluate.py")
+    if not os.path.exists(evaluate):
+        sys.exit(f"quality_table: no evaluator at {evaluate} (pass --eval DIR)")
+    os.makedirs(a.out, exist_ok=True)
+    rows, reports = [], {}
+    passed = 0
+    pairs = [p for p in PAIRS if not a.only or a.only in p[0]]
+    for label, kind, src, clip, tgt in pairs:
+        stem = label.replace(" -> ", "_on_").replace(" ", "_")
+        out = os.path.join(a.out, stem + ".glb")
+        cmd = [a.exe, "retarget", src, tgt, "-o", out]
+        if clip:
+            cmd += ["--clip", clip]
+        t0 = time.time()
+        r = run(cmd)
+        if r.returncode != 0:
+            rows.append((label, kind, None, "retarget failed: " + (r.stderr.strip().splitlines() or ["?"])[-1]))
+            continue
+        out_clip = clip if clip else os.path.splitext(os.path.basename(src))[0]
+        src_arg = src + (":" + clip if clip else "")
+        e = run(["/usr/bin/python3", evaluate, src_arg, out + ":" + out_clip, "--json", "--max-frames", str(a.max_frames)])
+        if e.returncode != 0:
+            rows.append((label, kind, None, "evaluate failed: " + (e.stderr.strip().splitlines() or ["?"])[-1]))
+            continue
+        rep = json.loads(e.stdout)
+        reports[label] = rep
+        rows.append((label, kind, rep, "%.1f s" % (time.time() - t0)))
+    print("| pair | kind | dir mean / p95 (deg) | L/R swapped | drift (height) | ground offset | slide ratio | verdict | meets targets |")
+    print("|---|---|---|---|---|---|---|---|---|")
+    for label, kind, rep, note in rows:
+        if rep is None:
+            print(f"| {label} | {kind} | {note} | | | | | | no |")
+            continue
+        d = rep["direction_error_deg"]["overall"]
+        mean, p95 = d["mean"], d["p95"]
+        lr = rep["left_right_swapped"]["swapped"]
+        drift = rep["bone_length_drift"]["max"]
+        ground = rep["ground_offset"]["value_anatomy"]
+        slide = rep["foot_sliding"].get("ratio")
+        verdict = rep["verdict"]
+        lm, lp = LIMITS[kind]
+        ok = mean <= lm and p95 <= lp and lr is not True and drift <= DRIFT_LIMIT and abs(ground) <= GROUND_LIMIT
+        passed += ok
+        slide_s = "-" if slide is None else "%.2f" % slide
+        print(f"| {label} | {kind} | {mean:.2f} / {p95:.1f} | {lr} | {drift:.1e} | {ground:+.3f} | {slide_s} | {verdict} | {'yes' if ok else 'no'} |")
+    print()
+    print(f"{passed} of {len(rows)} pairs meet every target (humanoid mean <= 2 deg, p95 <= 10; creature mean <= 5, "
+          f"p95 <= 15; L/R right; drift <= 1e-5 of height; |ground offset| <= 0.03 of height).")
+    if a.json:
+        with open(a.json, "w") as f:
+            json.dump(reports, f, indent=1)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
