@@ -85,7 +85,10 @@ def main():
         if r.returncode != 0:
             rows.append((label, kind, None, "retarget failed: " + (r.stderr.strip().splitlines() or ["?"])[-1]))
             continue
-        out_clip = clip if clip else os.path.splitext(os.path.basename(src))[0]
+        # The retargeted clip is the output's last one (a target may already hold a clip of the same
+        # name, e.g. a Quaternius animal's own "AnimalArmature|Gallop").
+        info = run([a.exe, "inspect", out, "--json"])
+        out_clip = str(len(json.loads(info.stdout)["clips"]) - 1) if info.returncode == 0 else "-1"
         src_arg = src + (":" + clip if clip else "")
         e = run(["/usr/bin/python3", evaluate, src_arg, out + ":" + out_clip, "--json", "--max-frames", str(a.max_frames)])
         if e.returncode != 0:

@@ -81,7 +81,7 @@ float rest_distance(const Skeleton& s, int a, int b) {
   return glm::length(glm::vec3(s.bind_world[a][3]) - glm::vec3(s.bind_world[b][3]));
 }
 
-// IK-style control joints: leaf children of root-chain joints whose distance to one joint of another
+// IK-style control joints: children of root-chain joints (leaves, or with a short tail such as a toe) whose distance to one joint of another
 // sub-tree stays constant over the character's own clips, and that the clips move by translation.
 void detect_control_joints(const Character& ch, const std::vector<int>& root_chain, const std::vector<std::uint8_t>& skipped,
                            std::vector<int>& attach) {
@@ -89,19 +89,25 @@ void detect_control_joints(const Character& ch, const std::vector<int>& root_cha
   const int n = s.joint_count();
   const float height = rest_height(s);
   if (height <= 0.0f || ch.clips.empty()) return;
+  // Candidates: children of root-chain joints that carry at most a short tail of their own (an IK
+  // paw with a toe: the Quaternius animals' `IKFrontLeg.L` > `FF.L`), at most two joints deep.
   std::vector<int> candidates;
+  auto small_subtree = [&](int c) {
+    for (int g : s.children(c)) {
+      if (s.end_site[g]) continue;
+      for (int gg : s.children(g))
+        if (!s.end_site[gg]) return false;
+    }
+    return true;
+  };
   for (int r : root_chain)
     for (int c : s.children(r)) {
       if (skipped[c] || attach[c] >= 0 || c == root_chain.back()) continue;
-      bool leaf = true;
-      for (int g : s.children(c))
-        if (!s.end_site[g]) leaf = false;
-      if (leaf && std::find(root_chain.begin(), root_chain.end(), c) == root_chain.end()) candidates.push_back(c);
+      if (small_subtree(c) && std::find(root_chain.begin(), root_chain.end(), c) == root_chain.end()) candidates.push_back(c);
     }
   if (candidates.empty()) return;
   // World positions over every frame of every clip.
   std::vector<std::vector<glm::vec3>> frames;
-  float moved = 0.0f;
   std::vector<float> translation_motion(n, 0.0f);
   for (const Clip& clip : ch.clips) {
     const DenseClip d = sample_dense(s, clip);
@@ -118,15 +124,22 @@ void detect_control_joints(const Character& ch, const std::vector<int>& root_cha
       frames.push_back(std::move(p));
     }
   }
-  (void)moved;
+  // A control never follows another control (two paws that gallop together keep their distance).
+  std::vector<std::uint8_t> in_candidate(n, 0);
+  for (int c : candidates) {
+    in_candidate[c] = 1;
+    for (int g : s.children(c)) in_candidate[g] = 1;
+  }
   for (int c : candidates) {
     if (translation_motion[c] < 0.01f * height) continue;  // not moved by translation: a rigid part
     std::set<int> siblings;
     for (int k : s.children(s.parents[c])) siblings.insert(k);
+    for (int k = 0; k < n; ++k)
+      if (in_candidate[k]) siblings.insert(k);
     float best = 0.01f * height;
     int best_joint = -1;
     for (int k = 0; k < n; ++k) {
-      if (k == c || siblings.count(k) || is_ancestor(s, k, c) || s.end_site[k] || skipped[k]) continue;
+      if (k == c || siblings.count(k) || is_ancestor(s, k, c) || is_ancestor(s, c, k) || s.end_site[k] || skipped[k]) continue;
       std::vector<float> dist(frames.size());
       for (size_t f = 0; f < frames.size(); ++f) dist[f] = glm::length(frames[f][c] - frames[f][k]);
       std::vector<float> sorted = dist;
@@ -139,6 +152,28 @@ void detect_control_joints(const Character& ch, const std::vector<int>& root_cha
       if (spread < best || (spread == best && best_joint >= 0 && rest_distance(s, c, k) < rest_distance(s, c, best_joint))) {
         best = spread;
         best_joint = k;
+      }
+    }
+    if (best_joint < 0) {
+      // Clips that stretch the limb (the Quaternius dinosaurs' IK feet leave their legs by 12-42 %
+      // of height on some frames) defeat the 80th-percentile test. An IK control is built where its
+      // limb ends: take the nearest limb end (a joint with no chain children) in the rest pose,
+      // within 35 % of height, when the clips keep the control at its rest distance from it at
+      // least half of the time (median within 2 % of height).
+      float nearest = 0.35f * height;
+      int limb = -1;
+      for (int k = 0; k < n; ++k) {
+        if (k == c || siblings.count(k) || is_ancestor(s, k, c) || is_ancestor(s, c, k) || s.end_site[k] || skipped[k]) continue;
+        bool limb_end = true;
+        for (int g : s.children(k)) limb_end = limb_end && (skipped[g] || s.end_site[g]);
+        if (limb_end && rest_distance(s, c, k) < nearest) nearest = rest_distance(s, c, k), limb = k;
+      }
+      if (limb >= 0) {
+        std::vector<float> dist(frames.size());
+        for (size_t f = 0; f < frames.size(); ++f) dist[f] = glm::length(frames[f][c] - frames[f][limb]);
+        std::sort(dist.begin(), dist.end());
+        const float rest = rest_distance(s, c, limb);
+        if (std::abs(dist[dist.size() / 2] - rest) <= 0.02f * height) best_joint = limb;
       }
     }
     if (best_joint >= 0) attach[c] = best_joint;

@@ -318,8 +318,9 @@ TEST(ArmatureEdits, UnknownNamesAreErrorsNamingThem) {
 // A robot-like rig: legs that end at the knee and IK feet hanging from the root bone, which the clip
 // moves by translation so that they follow the shins (the foot 0.45 below the knee). `stretch`
 // frames of every ten pull the feet off by 3 % of height (the 80th-percentile statistic must
-// ignore them); `wobble` adds a drift that is not rigid at all.
-Character ik_feet_rig(int stretch, float wobble) {
+// ignore them); `wobble` adds a drift that is not rigid at all; `offset` holds the feet that much
+// (in heights) below where the shins end on every frame.
+Character ik_feet_rig(int stretch, float wobble, float offset = 0.0f) {
   Character ch = hand_built({{"Zroot", "", {0, 0, 0}},
                              {"IKfoot_L", "Zroot", {0.1f, 0.05f, 0}},
                              {"Yhips", "Zroot", {0, 1, 0}},
@@ -352,6 +353,7 @@ Character ik_feet_rig(int stretch, float wobble) {
       const glm::vec3 hip_world(sign * 0.1f, 0.95f, 0.0f);
       glm::vec3 p = hip_world + qh * (glm::vec3(0, -0.45f, 0) + qk * glm::vec3(0, -0.45f, 0));
       if (f % 10 < stretch) p.y += 0.03f * height;
+      p.y -= offset * height;
       p.z += wobble * height * std::sin(static_cast<float>(f) * 1.7f);
       foot.values.insert(foot.values.end(), {p.x, p.y, p.z});
     }
@@ -383,9 +385,20 @@ TEST(ArmatureControlJoints, IkFeetThatFollowTheShinsAreVirtualEnds) {
   }
 }
 
-TEST(ArmatureControlJoints, FeetThatDriftOrNeverMoveAreNotControlJoints) {
-  // Pulled off on 3 frames of every 10: more than the robust statistic forgives.
+TEST(ArmatureControlJoints, FeetPulledOffOnSomeFramesStillFollowTheirLimbEnd) {
+  // Pulled off on 3 frames of every 10 (more than the 80th-percentile statistic forgives), or
+  // wobbling: the foot still sits at its rest distance from the knee, the limb end nearest to it, on
+  // most frames, as authored IK stretch leaves it (the Quaternius dinosaurs' feet, 12-42 % of height).
   for (const Character& ch : {ik_feet_rig(3, 0.0f), ik_feet_rig(0, 0.05f)}) {
+    const Armature a = build_armature(ch);
+    EXPECT_EQ(a.control_attach[ch.skeleton.find("IKfoot_L")], ch.skeleton.find("Iknee_L"));
+    EXPECT_EQ(a.control_attach[ch.skeleton.find("IKfoot_R")], ch.skeleton.find("Eknee_R"));
+  }
+}
+
+TEST(ArmatureControlJoints, FeetThatLeaveTheirRestDistanceOrNeverMoveAreNotControlJoints) {
+  // Held 10 % of height away from the rest distance on every frame: not attached to the knee.
+  for (const Character& ch : {ik_feet_rig(0, 0.0f, 0.1f), ik_feet_rig(0, 0.0f, -0.1f)}) {
     const Armature a = build_armature(ch);
     EXPECT_EQ(a.control_attach[ch.skeleton.find("IKfoot_L")], -1);
     EXPECT_EQ(a.chains[0].joints, std::vector<int>{0});  // the feet branch the root
