@@ -66,6 +66,8 @@ def main():
     ap.add_argument("--json", default=None, help="also write every evaluator report to this file")
     ap.add_argument("--only", default=None, help="run only the pairs whose label contains this text")
     ap.add_argument("--max-frames", type=int, default=400, help="evaluate at most N evenly spaced frames (default 400)")
+    ap.add_argument("--update-readme", action="store_true",
+                    help="replace the table between the quality-table markers in README.md with this run's")
     a = ap.parse_args()
     evaluate = os.path.join(a.eval, "evaluate.py")
     if not os.path.exists(evaluate):
@@ -97,11 +99,11 @@ def main():
         rep = json.loads(e.stdout)
         reports[label] = rep
         rows.append((label, kind, rep, "%.1f s" % (time.time() - t0)))
-    print("| pair | kind | dir mean / p95 (deg) | L/R swapped | drift (height) | ground offset | slide ratio | verdict | meets targets |")
-    print("|---|---|---|---|---|---|---|---|---|")
+    lines = ["| pair | kind | dir mean / p95 (deg) | L/R swapped | drift (height) | ground offset | slide ratio | verdict | meets targets |",
+             "|---|---|---|---|---|---|---|---|---|"]
     for label, kind, rep, note in rows:
         if rep is None:
-            print(f"| {label} | {kind} | {note} | | | | | | no |")
+            lines.append(f"| {label} | {kind} | {note} | | | | | | no |")
             continue
         d = rep["direction_error_deg"]["overall"]
         mean, p95 = d["mean"], d["p95"]
@@ -114,10 +116,21 @@ def main():
         ok = mean <= lm and p95 <= lp and lr is not True and drift <= DRIFT_LIMIT and abs(ground) <= GROUND_LIMIT
         passed += ok
         slide_s = "-" if slide is None else "%.2f" % slide
-        print(f"| {label} | {kind} | {mean:.2f} / {p95:.1f} | {lr} | {drift:.1e} | {ground:+.3f} | {slide_s} | {verdict} | {'yes' if ok else 'no'} |")
-    print()
-    print(f"{passed} of {len(rows)} pairs meet every target (humanoid mean <= 2 deg, p95 <= 10; creature mean <= 5, "
-          f"p95 <= 15; L/R right; drift <= 1e-5 of height; |ground offset| <= 0.03 of height).")
+        lines.append(f"| {label} | {kind} | {mean:.2f} / {p95:.1f} | {lr} | {drift:.1e} | {ground:+.3f} | {slide_s} | {verdict} | {'yes' if ok else 'no'} |")
+    lines.append("")
+    lines.append(f"{passed} of {len(rows)} pairs meet every target (humanoid mean <= 2 deg, p95 <= 10; creature mean <= 5, "
+                 f"p95 <= 15; L/R right; drift <= 1e-5 of height; |ground offset| <= 0.03 of height).")
+    print("\n".join(lines))
+    if a.update_readme:
+        readme = os.path.join(ROOT, "README.md")
+        text = open(readme).read()
+        begin, end = "<!-- quality-table:begin -->", "<!-- quality-table:end -->"
+        if begin not in text or end not in text:
+            sys.exit("quality_table: README.md has no quality-table markers")
+        head, rest = text.split(begin, 1)
+        _, tail = rest.split(end, 1)
+        with open(readme, "w") as f:
+            f.write(head + begin + "\n" + "\n".join(lines) + "\n" + end + tail)
     if a.json:
         with open(a.json, "w") as f:
             json.dump(reports, f, indent=1)

@@ -53,6 +53,11 @@ float name_similarity(const std::string& a, const std::string& b);
 
 float chain_score(const Rig& source, int source_chain, const Rig& target, int target_chain, const MatchWeights& w);
 
+// Which side of the canonical frame a chain lies on: +1 left, -1 right, 0 the midline (the mean of
+// its nodes' canonical x within kMidlineBand of 0). Matching pairs only chains of the same side.
+inline constexpr float kMidlineBand = 0.02f;  // heights
+int chain_side(const Rig& rig, int chain);
+
 struct ChainPair {
   int target_chain = -1;
   int source_chain = -1;  // -1: unmatched
@@ -68,6 +73,7 @@ struct ChainMapping {
 };
 
 // Scores every pair (rows: target chains, columns: source chains), forces the root chains together,
+// pairs only chains of the same side (chain_side),
 // and solves the assignment that maximises the total excess of the scores over w.min_score (a pair
 // below it counts as unmatched, so weak pairs cannot outvote a strong one); pairs below
 // w.min_score are left unmatched, the root pair excepted.

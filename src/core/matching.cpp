@@ -148,9 +148,20 @@ float chain_score(const Rig& source, int sc, const Rig& target, int tc, const Ma
   return score;
 }
 
+int chain_side(const Rig& rig, int chain) {
+  float x = 0.0f;
+  const std::vector<int> nodes = rig.armature.chains[chain].nodes();
+  for (int j : nodes) x += rig.frame.point(glm::vec3(rig.skeleton->bind_world[j][3])).x;
+  x /= static_cast<float>(nodes.size());
+  return x > kMidlineBand ? 1 : x < -kMidlineBand ? -1 : 0;
+}
+
 ChainMapping match_chains(const Rig& source, const Rig& target, const MatchWeights& w) {
   const int ns = static_cast<int>(source.armature.chains.size());
   const int nt = static_cast<int>(target.armature.chains.size());
+  std::vector<int> source_side(ns), target_side(nt);
+  for (int c = 0; c < ns; ++c) source_side[c] = chain_side(source, c);
+  for (int c = 0; c < nt; ++c) target_side[c] = chain_side(target, c);
   std::vector<double> score(static_cast<size_t>(nt) * ns);
   for (int t = 0; t < nt; ++t)
     for (int s = 0; s < ns; ++s) score[static_cast<size_t>(t) * ns + s] = chain_score(source, s, target, t, w);
@@ -161,6 +172,11 @@ ChainMapping match_chains(const Rig& source, const Rig& target, const MatchWeigh
   // Rounded to 1e-4 so that near-ties (a hand's fingers against one source finger chain) are exact
   // ties, broken by index, and float noise from a turned or rescaled source cannot flip them.
   for (size_t k = 0; k < score.size(); ++k) excess[k] = std::round(std::max(0.0, score[k] - w.min_score) * 1e4) / 1e4;
+  // Sides must agree: a left chain takes a left chain, a midline chain (spine, neck, head, tail) a
+  // midline chain. An ear cannot take a neck, nor a left leg a right one.
+  for (int t = 0; t < nt; ++t)
+    for (int s = 0; s < ns; ++s)
+      if (target_side[t] != source_side[s]) excess[static_cast<size_t>(t) * ns + s] = 0.0;
   const Assignment a = solve_assignment_max_with_forced(excess, nt, ns, {{0, 0}});
   ChainMapping m;
   m.pairs.resize(nt);
