@@ -36,6 +36,12 @@ std::vector<int> effective_children(const Rig& r, int j) {
   return out;
 }
 
+// A chain's tip (the mean of its last joint's children) is part of its polyline only when it lies
+// at least this fraction of the chain's reach (branch point to last joint) from the last joint. The
+// study in the README: 0.4-0.5 keep every pair, 0.3 and below lose the modular man's forearms, 0.7
+// and above the mech's (George) arms.
+constexpr float kTipAsLimbRatio = 0.5f;
+
 // Runs of consecutive chain nodes within 1 % of height of each other.
 std::vector<std::vector<int>> collapse(const Rig& r, const Chain& c) {
   std::vector<std::vector<int>> groups;
@@ -55,6 +61,10 @@ struct ChainGeometry {
   float total = 0.0f;    // polyline length
   int ankle = -1;        // leg: the ankle node
   float ankle_arc = 0.0f;
+  // Limb: the arc positions of the ends of its two main bones (shoulder, elbow, wrist), when two
+  // adjacent bones carry most of its reach; empty otherwise.
+  std::vector<float> limb_arc;
+  float descent = 0.0f;  // how far the chain descends below its first joint, heights
 };
 
 // METHOD §4 item 3: the polyline (branch point, chain joints, tip), bone midpoints, and the ankle.
@@ -71,8 +81,17 @@ ChainGeometry chain_geometry(const Rig& r, const Chain& c) {
     if (!kids.empty()) {
       glm::vec3 tip(0.0f);
       for (int k : kids) tip += canon(r, k);
-      poly.push_back(tip / static_cast<float>(kids.size()));
-      joint_at.push_back(-1);
+      tip /= static_cast<float>(kids.size());
+      // The tip counts when it is far from the last joint, as a wrist is from an elbow (a chain
+      // that ends at the elbow, its palms separate chains: RobotExpressive, George). Finger roots a
+      // palm's length from the wrist (Quaternius modular man: 0.09 of height) are no part of the
+      // limb: counted, they push the forearm onto the source's upper arm.
+      float reach = 0.0f;
+      for (size_t k = 1; k < poly.size(); ++k) reach += glm::length(poly[k] - poly[k - 1]);
+      if (glm::length(tip - poly.back()) >= kTipAsLimbRatio * reach) {
+        poly.push_back(tip);
+        joint_at.push_back(-1);
+      }
     }
   }
   std::vector<float> a(poly.size(), 0.0f);
@@ -86,11 +105,23 @@ ChainGeometry chain_geometry(const Rig& r, const Chain& c) {
     const size_t ir = index_of(g.nodes[i].back());
     g.x[i] = ir + 1 < poly.size() ? 0.5f * (a[ir] + a[ir + 1]) : a[ir];
   }
-  // Leg: lowest point (from the first chain joint on) near the ground and well below that joint.
   const size_t first = parent >= 0 ? 1 : 0;
+  // Limb: the pair of adjacent bones (the branch segment excluded) with the largest total length,
+  // the most distal of those within 5 % of it (a mocap clavicle is as long as a forearm: CMU), when
+  // that pair spans at least half of the reach from the first joint.
+  if (g.total - a[first] > 1e-9f && poly.size() >= first + 3) {
+    float best = 0.0f;
+    for (size_t k = first; k + 2 < poly.size(); ++k) best = std::max(best, a[k + 2] - a[k]);
+    size_t pick = first;
+    for (size_t k = first; k + 2 < poly.size(); ++k)
+      if (a[k + 2] - a[k] >= 0.95f * best) pick = k;
+    if (a[pick + 2] - a[pick] >= 0.5f * (g.total - a[first])) g.limb_arc = {a[pick], a[pick + 1], a[pick + 2]};
+  }
+  // Leg: lowest point (from the first chain joint on) near the ground and well below that joint.
   float lowest = std::numeric_limits<float>::max();
   for (size_t k = first; k < poly.size(); ++k) lowest = std::min(lowest, poly[k].y);
   const float descent = poly[first].y - lowest;
+  g.descent = descent;
   if (lowest < 0.05f && descent >= 0.30f) {
     for (size_t i = 0; i < g.nodes.size(); ++i)
       if (canon(r, g.nodes[i].back()).y - lowest < descent / 3.0f) {
@@ -100,6 +131,20 @@ ChainGeometry chain_geometry(const Rig& r, const Chain& c) {
       }
   }
   return g;
+}
+
+// Node coordinates on [0, 4] for limbs anchored at their main bones: branch point -> shoulder on
+// [0, 1], shoulder -> elbow on [1, 2], elbow -> wrist on [2, 3], wrist -> end on [3, 4].
+std::vector<float> limb_normalised(const ChainGeometry& g) {
+  const float stops[] = {0.0f, g.limb_arc[0], g.limb_arc[1], g.limb_arc[2], g.total};
+  std::vector<float> x(g.x.size());
+  for (size_t i = 0; i < x.size(); ++i) {
+    int seg = 0;
+    while (seg < 3 && g.x[i] > stops[seg + 1]) ++seg;
+    const float span = stops[seg + 1] - stops[seg];
+    x[i] = static_cast<float>(seg) + (span > 1e-9f ? std::clamp((g.x[i] - stops[seg]) / span, 0.0f, 1.0f) : 1.0f);
+  }
+  return x;
 }
 
 // Node coordinates on [0, 2] (legs: branch point -> ankle on [0, 1], ankle -> end on [1, 2]) or [0, 1].
@@ -123,7 +168,13 @@ JointPairing pair_joints(const Rig& source, int source_chain, const Rig& target,
   const ChainGeometry gs = chain_geometry(source, source.armature.chains[source_chain]);
   const ChainGeometry gt = chain_geometry(target, target.armature.chains[target_chain]);
   const bool legs = gs.ankle >= 0 && gt.ankle >= 0;
-  const std::vector<float> xs = normalised(gs, legs), xt = normalised(gt, legs);
+  // Arms (both chains off the midline, neither descending like a leg, by 40 % of height or more)
+  // with main bones on both sides are anchored at them, so that an extra hand, slot or clavicle bone
+  // cannot shift the elbow.
+  const bool limbs = !legs && !gs.limb_arc.empty() && !gt.limb_arc.empty() && chain_side(source, source_chain) != 0 &&
+                     chain_side(target, target_chain) != 0 && gs.descent < 0.4f && gt.descent < 0.4f;
+  const std::vector<float> xs = limbs ? limb_normalised(gs) : normalised(gs, legs);
+  const std::vector<float> xt = limbs ? limb_normalised(gt) : normalised(gt, legs);
   JointPairing p;
   p.target_nodes = gt.nodes;
   p.source_nodes = gs.nodes;
