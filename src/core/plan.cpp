@@ -61,6 +61,8 @@ struct ChainGeometry {
   float total = 0.0f;    // polyline length
   int ankle = -1;        // leg: the ankle node
   float ankle_arc = 0.0f;
+  int knee = -1;         // leg: the knee node (before the ankle), or -1
+  float knee_arc = 0.0f;
   // Limb: the arc positions of the ends of its two main bones (shoulder, elbow, wrist), when two
   // adjacent bones carry most of its reach; empty otherwise.
   std::vector<float> limb_arc;
@@ -129,18 +131,27 @@ ChainGeometry chain_geometry(const Rig& r, const Chain& c) {
         g.ankle_arc = a[index_of(g.nodes[i].back())];
         break;
       }
+    // Knee: the first node below the chain's first joint by at least a fifth of the descent, before
+    // the ankle (a reverse-jointed or digitigrade leg has a hock after it: George, the animals).
+    for (int i = 0; i < g.ankle; ++i) {
+      const float drop = poly[first].y - canon(r, g.nodes[i].back()).y;
+      if (drop >= 0.2f * descent) {
+        g.knee = i;
+        g.knee_arc = a[index_of(g.nodes[i].back())];
+        break;
+      }
+    }
   }
   return g;
 }
 
-// Node coordinates on [0, 4] for limbs anchored at their main bones: branch point -> shoulder on
-// [0, 1], shoulder -> elbow on [1, 2], elbow -> wrist on [2, 3], wrist -> end on [3, 4].
-std::vector<float> limb_normalised(const ChainGeometry& g) {
-  const float stops[] = {0.0f, g.limb_arc[0], g.limb_arc[1], g.limb_arc[2], g.total};
+// Piecewise-linear node coordinates: the arc from stops[k] to stops[k + 1] maps onto [k, k + 1].
+std::vector<float> piecewise(const ChainGeometry& g, const std::vector<float>& stops) {
   std::vector<float> x(g.x.size());
+  const int last = static_cast<int>(stops.size()) - 2;
   for (size_t i = 0; i < x.size(); ++i) {
     int seg = 0;
-    while (seg < 3 && g.x[i] > stops[seg + 1]) ++seg;
+    while (seg < last && g.x[i] > stops[seg + 1]) ++seg;
     const float span = stops[seg + 1] - stops[seg];
     x[i] = static_cast<float>(seg) + (span > 1e-9f ? std::clamp((g.x[i] - stops[seg]) / span, 0.0f, 1.0f) : 1.0f);
   }
@@ -173,8 +184,16 @@ JointPairing pair_joints(const Rig& source, int source_chain, const Rig& target,
   // cannot shift the elbow.
   const bool limbs = !legs && !gs.limb_arc.empty() && !gt.limb_arc.empty() && chain_side(source, source_chain) != 0 &&
                      chain_side(target, target_chain) != 0 && gs.descent < 0.4f && gt.descent < 0.4f;
-  const std::vector<float> xs = limbs ? limb_normalised(gs) : normalised(gs, legs);
-  const std::vector<float> xt = limbs ? limb_normalised(gt) : normalised(gt, legs);
+  // Legs with a knee on both sides: branch point -> knee, knee -> ankle, ankle -> end, and the target
+  // knee takes the source knee (a plantigrade knee onto a reverse-jointed leg's knee, not its hock).
+  const bool knees = legs && gs.knee >= 0 && gt.knee >= 0;
+  auto coordinates = [&](const ChainGeometry& g) {
+    // Arms: branch point -> shoulder, shoulder -> elbow, elbow -> wrist, wrist -> end.
+    if (limbs) return piecewise(g, {0.0f, g.limb_arc[0], g.limb_arc[1], g.limb_arc[2], g.total});
+    if (knees) return piecewise(g, {0.0f, g.knee_arc, g.ankle_arc, g.total});
+    return normalised(g, legs);
+  };
+  const std::vector<float> xs = coordinates(gs), xt = coordinates(gt);
   JointPairing p;
   p.target_nodes = gt.nodes;
   p.source_nodes = gs.nodes;
@@ -183,6 +202,7 @@ JointPairing pair_joints(const Rig& source, int source_chain, const Rig& target,
   const double kInf = std::numeric_limits<double>::infinity();
   auto cost = [&](size_t i, size_t k) -> double {
     if (legs && static_cast<int>(i) == gt.ankle && static_cast<int>(k) != gs.ankle) return kInf;
+    if (knees && static_cast<int>(i) == gt.knee && static_cast<int>(k) != gs.knee) return kInf;
     return std::abs(xt[i] - xs[k]);
   };
   // Order-preserving DP: D[i][k] = cost(i,k) + min_{k' <= k} D[i-1][k'].
