@@ -41,8 +41,8 @@ int main(int argc, char** argv) {
       {"cmu_01_01.bvh", "", "", "rigify_basic_human_tpose_cm.glb"},
       {"cmu_01_01.bvh", "", "", "RobotExpressive.glb"},
       {"cmu_01_01.bvh", "", "", "kaykit_mannequin/manny_med_mod.gltf"},
-      {"KayKit_Rig_Medium_MovementBasic.glb", "Rig_Medium|Walking_A", "kaykit_mannequin/manny_med_mod.gltf", "cesiumman/CesiumMan.gltf"},
-      {"KayKit_Rig_Medium_MovementBasic.glb", "Rig_Medium|Walking_A", "kaykit_mannequin/manny_med_mod.gltf", "RobotExpressive.glb"},
+      {"KayKit_Rig_Medium_MovementBasic.glb", "Rig_Medium|Walking_A", "", "cesiumman/CesiumMan.gltf"},
+      {"KayKit_Rig_Medium_MovementBasic.glb", "Rig_Medium|Walking_A", "", "RobotExpressive.glb"},
   };
   nlohmann::json out = nlohmann::json::array();
   if (!json) std::printf("%-38s %-32s %14s %14s\n", "source (clip)", "target", "IK off mean/95", "IK auto mean/95");

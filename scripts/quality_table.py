@@ -66,6 +66,7 @@ def main():
     ap.add_argument("--json", default=None, help="also write every evaluator report to this file")
     ap.add_argument("--only", default=None, help="run only the pairs whose label contains this text")
     ap.add_argument("--max-frames", type=int, default=400, help="evaluate at most N evenly spaced frames (default 400)")
+    ap.add_argument("--retarget-args", default="", help="study only: extra arguments for every retarget (e.g. '--weights median=0,min=1.7')")
     ap.add_argument("--update-readme", action="store_true",
                     help="replace the table between the quality-table markers in README.md with this run's")
     a = ap.parse_args()
@@ -82,6 +83,7 @@ def main():
         cmd = [a.exe, "retarget", src, tgt, "-o", out]
         if clip:
             cmd += ["--clip", clip]
+        cmd += a.retarget_args.split()
         t0 = time.time()
         r = run(cmd)
         if r.returncode != 0:

@@ -1,20 +1,25 @@
 // The canonical character frame (METHOD §1): a rotation, a ground origin and a scale that put a
 // character at up = +Y, forward = +Z, left = +X, height = 1, whatever its file's axes and units.
 //
-// Heuristics, in order:
+// Heuristics, in order (measured on every file under tests/data: README "Canonical frames"):
 // - Up: the file's convention after node transforms (+Y for glTF and BVH) unless overridden.
-// - Left: from mirror-image sibling sub-trees of the chains (legs, arms; a quadruped's two leg
-//   pairs): sibling sub-trees of equal shape give lateral vectors between corresponding joints; they
-//   are summed, weighted by their length so limbs outvote fingers, in the plane normal to up.
-// - Forward = left x up, its sign from physical cues on the legs (chains that descend at least 20 %
-//   of height to within 5 % of the ground; ankle = the first joint in the lowest third of the
-//   descent): knees (joints above the ankle) lie ahead of the line between their neighbours and the
-//   bones past the ankle (feet, toes) point forward; for a character longer than tall (a quadruped),
-//   its highest joint (the head) lies ahead of the pelvis. When the cues sum to less than 1 % of
-//   height, the file convention (+Z) decides.
-// - Left and forward snap to a world axis when within 2 degrees of it. (METHOD §1 says 15; but a
+// - Left: the normal of the skeleton's mirror-symmetry plane. Candidate planes bisect the sub-trees
+//   of any two siblings of the same shape; a plane costs the mean distance (capped at 10 % of
+//   height) from each joint's mirror image to the nearest joint of the same sub-tree shape. The
+//   cheapest wins and its normal is refitted from the joints that mirror onto each other. A
+//   quadruped's front and hind legs look alike, but the plane between them maps the head onto the
+//   tail and loses by itself. Pole-target-like controls (leaves hanging from the root or its child,
+//   far from their parent and from every other joint) take no part.
+// - Forward = left x up, its sign by a vote of physical cues along it, each in heights and clamped
+//   to [-1, 1]: feet (short bones near the floor point forward: toes ahead of ankles and IK paws);
+//   knees of an upright body (the first leg joint a fifth of the way down lies ahead of the
+//   hip-ankle line); for a long body, the end of its midline (the joints that are their own mirror
+//   image) that stands higher is the head; pole targets lie ahead of the body. When the votes sum
+//   to less than 0.02, the joints' left/right names break the tie; failing that, the file's +Z.
+//   No world axis takes part otherwise, so the frame turns with the character.
+// - Left and forward snap to a world axis when within 2 degrees of it (METHOD §1 says 15; but a
 //   character turned by less than the snap angle would be snapped back, breaking the invariance
-//   under any turn about up. The bundled mirror axes are within 0.22 degrees of an axis.)
+//   under any turn about up).
 // - Origin: the pelvis projected onto the level of the lowest rest joint. Scale: 1 / height, where
 //   height is the extent of the rest joints along up (End Sites excluded).
 #pragma once

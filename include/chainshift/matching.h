@@ -28,22 +28,27 @@ struct MatchWeights {
   float end = 1.0f;
   float dir = 1.0f;
   float median = 1.0f;
+  // Beyond METHOD §3: w / (1 + |L_s - L_t|), the chains' canonical lengths (heights). Without it a
+  // finger chain at the wrist outscored a whole arm (cmu_01_01 <-> KayKit's clip file). 0.5 with
+  // min_score 2.6: chosen by the weights study over the humans and the quadrupeds (README).
+  float length = 0.5f;
   // Off by default: with any weight, renaming the joints can flip near-ties (a thumb onto a palm),
   // which breaks METHOD §1's invariance. The weights study (bench/weights_study) shows the body chains
   // of every bundled pair match with geometry alone.
   float name = 0.0f;
-  // Pairs below this stay unmatched (the root pair never does). 2.2: above every cross-anatomy pair
-  // of the bundled humans (breast <- thumb 2.08-2.09), below every true pair (thumbs 2.31-2.47,
-  // one-joint heads 2.79, multi-joint body chains >= 3.39).
-  float min_score = 2.2f;
+  // Pairs below this stay unmatched (the root pair never does). 2.6 with the length term: every
+  // labelled body chain of the 62 ordered pairs of the weights study kept but the Apatosaurus's
+  // spine-and-neck chain against the split ones, no finger or ear taking a body chain.
+  float min_score = 2.6f;
 };
 
-// Parses "root=1,end=1,dir=1,median=1,name=0.1,min=2" (any subset). Throws Error on bad input.
+// Parses "root=1,end=1,dir=1,median=1,length=1,name=0.1,min=2" (any subset). Throws Error on bad input.
 MatchWeights parse_weights(const std::string& text, MatchWeights base = {});
 
 // Canonical-frame features of one chain (units of character height).
 struct ChainFeatures {
   glm::vec3 root{0.0f}, end{0.0f}, dir{0.0f}, median{0.0f};
+  float length = 0.0f;  // polyline length root to end
 };
 ChainFeatures chain_features(const Rig& rig, int chain);
 

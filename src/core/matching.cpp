@@ -31,9 +31,10 @@ MatchWeights parse_weights(const std::string& text, MatchWeights w) {
     else if (key == "end") w.end = value;
     else if (key == "dir") w.dir = value;
     else if (key == "median") w.median = value;
+    else if (key == "length") w.length = value;
     else if (key == "name") w.name = value;
     else if (key == "min" || key == "min_score") w.min_score = value;
-    else throw Error("--weights: unknown weight '" + key + "' (root, end, dir, median, name, min)");
+    else throw Error("--weights: unknown weight '" + key + "' (root, end, dir, median, length, name, min)");
   }
   return w;
 }
@@ -58,6 +59,7 @@ ChainFeatures chain_features(const Rig& rig, int chain) {
   f.dir = glm::length(d) > 1e-6f ? d / glm::length(d) : glm::vec3(0.0f);
   float total = 0.0f;
   for (size_t k = 1; k < q.size(); ++k) total += glm::length(q[k] - q[k - 1]);
+  f.length = total;
   f.median = q.front();
   float walked = 0.0f;
   for (size_t k = 1; k < q.size(); ++k) {
@@ -142,7 +144,8 @@ float name_similarity(const std::string& a, const std::string& b) {
 float chain_score(const Rig& source, int sc, const Rig& target, int tc, const MatchWeights& w) {
   const ChainFeatures s = chain_features(source, sc), t = chain_features(target, tc);
   float score = w.root / (1.0f + glm::length(s.root - t.root)) + w.end / (1.0f + glm::length(s.end - t.end)) +
-                w.dir * glm::dot(s.dir, t.dir) + w.median / (1.0f + glm::length(s.median - t.median));
+                w.dir * glm::dot(s.dir, t.dir) + w.median / (1.0f + glm::length(s.median - t.median)) +
+                w.length / (1.0f + std::abs(s.length - t.length));
   if (w.name != 0.0f)
     score += w.name * name_similarity(source.armature.chains[sc].name, target.armature.chains[tc].name);
   return score;

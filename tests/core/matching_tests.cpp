@@ -594,21 +594,28 @@ TEST(ChainScore, WeightsScaleTheTerms) {
   const int arm = l.rig.armature.find_chain("LeftShoulder");
   MatchWeights w;
   w.name = 0.0f;
-  // Against itself every distance is 0 and the direction cosine 1: root + end + dir + median.
-  EXPECT_NEAR(chain_score(l.rig, arm, l.rig, arm, w), 4.0f, 1e-5f);
+  // Against itself every distance is 0 and the direction cosine 1: root + end + dir + median + length.
+  EXPECT_NEAR(chain_score(l.rig, arm, l.rig, arm, w), 4.5f, 1e-5f);
   w.root = 2.0f;
   w.dir = 0.5f;
-  EXPECT_NEAR(chain_score(l.rig, arm, l.rig, arm, w), 4.5f, 1e-5f);
+  EXPECT_NEAR(chain_score(l.rig, arm, l.rig, arm, w), 5.0f, 1e-5f);
   // A one-joint chain has no direction: the direction term is 0.
   const int thumb = l.rig.armature.find_chain("LThumb");
   EXPECT_EQ(chain_features(l.rig, thumb).dir, glm::vec3(0.0f));
   MatchWeights unnamed;
   unnamed.name = 0.0f;
-  EXPECT_NEAR(chain_score(l.rig, thumb, l.rig, thumb, unnamed), 3.0f, 1e-5f);
+  EXPECT_NEAR(chain_score(l.rig, thumb, l.rig, thumb, unnamed), 3.5f, 1e-5f);
   // The name term adds w.name x similarity.
   MatchWeights named;
   named.name = 1.0f;
-  EXPECT_NEAR(chain_score(l.rig, arm, l.rig, arm, named), 5.0f, 1e-5f);
+  EXPECT_NEAR(chain_score(l.rig, arm, l.rig, arm, named), 5.5f, 1e-5f);
+  // The length term: w / (1 + |L_s - L_t|), canonical lengths in heights (the arm against the thumb).
+  MatchWeights length_only;
+  length_only.root = length_only.end = length_only.dir = length_only.median = length_only.name = 0.0f;
+  length_only.length = 2.0f;
+  const float la = chain_features(l.rig, arm).length, lt = chain_features(l.rig, thumb).length;
+  EXPECT_GT(la, 0.4f);  // clavicle, upper arm and forearm of a 1-height character
+  EXPECT_NEAR(chain_score(l.rig, arm, l.rig, thumb, length_only), 2.0f / (1.0f + std::abs(la - lt)), 1e-5f);
 }
 
 }  // namespace
