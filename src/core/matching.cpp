@@ -189,7 +189,8 @@ ChainMapping match_chains(const Rig& source, const Rig& target, const MatchWeigh
     const int s = a.row_to_col[t];
     if (s < 0) continue;
     p.score = static_cast<float>(score[static_cast<size_t>(t) * ns + s]);
-    if (t != 0 && p.score < w.min_score) continue;
+    // A pair of zero excess (below min_score, or of different sides) is no pair.
+    if (t != 0 && (p.score < w.min_score || target_side[t] != source_side[s])) continue;
     p.source_chain = s;
     double other = -1e30;
     for (int k = 0; k < ns; ++k)

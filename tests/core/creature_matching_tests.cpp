@@ -81,5 +81,29 @@ TEST(CreatureMatching, LegsOntoLegsFrontToFrontLeftToLeftTailOntoTail) {
   EXPECT_EQ(checked, 20 * 6);  // root, tail and four legs on each of the 20 ordered pairs
 }
 
+// Every matched pair lies on one side: left with left, right with right, midline with midline, on
+// characters that share no anatomy too (the spider's legs against a wolf's neck scored above min).
+TEST(CreatureMatching, NoPairCrossesSides) {
+  const char* files[] = {"quaternius/Spider.glb", "quaternius/Wolf.glb", "quaternius/Trex.glb", "quaternius/George.glb", "Fox.glb",
+                         "cmu_01_01.bvh"};
+  std::map<std::string, Character> characters;
+  std::map<std::string, Rig> rigs;
+  for (const char* f : files) characters[f] = load_or_fail(f), rigs[f] = make_rig(characters[f]);
+  int pairs = 0;
+  for (const char* s : files)
+    for (const char* t : files) {
+      if (std::string(s) == t) continue;
+      const ChainMapping m = match_chains(rigs[s], rigs[t]);
+      for (const ChainPair& p : m.pairs) {
+        if (p.source_chain < 0 || p.target_chain == 0) continue;
+        EXPECT_EQ(chain_side(rigs[s], p.source_chain), chain_side(rigs[t], p.target_chain))
+            << s << " -> " << t << ": " << rigs[t].armature.chains[p.target_chain].name << " took "
+            << rigs[s].armature.chains[p.source_chain].name;
+        ++pairs;
+      }
+    }
+  EXPECT_GT(pairs, 100);
+}
+
 }  // namespace
 }  // namespace chainshift
