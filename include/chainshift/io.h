@@ -6,6 +6,7 @@
 // folder and rename it into place, so a failure never leaves a partial output file.
 #pragma once
 
+#include <cstdint>
 #include <span>
 #include <string>
 #include <variant>
@@ -20,21 +21,53 @@ namespace chainshift::io {
 using Status = Result<std::monostate>;
 inline Status ok_status() { return Status(std::monostate{}); }
 
+// ---- Hostile input: confinement and limits ----
+
+// What a reader accepts. Every limit is checked before the work it bounds (a .glb's header and chunk
+// headers before its body, a file's size before reading it, a data URI's base64 length before
+// decoding it, a declared count before allocating for it); exceeding one is an Error naming the
+// file and the limit ("LoadLimits::max_joints"). The defaults are far above any real asset.
+struct LoadLimits {
+  uint64_t max_file_bytes = uint64_t{1} << 30;      // the file itself (.gltf, .glb, .bvh, JSON): 1 GiB
+  uint64_t max_buffer_bytes = uint64_t{1} << 30;    // one buffer or image: a file, a BIN chunk, a declared byteLength
+  uint64_t max_data_uri_bytes = uint64_t{256} << 20;  // one data: URI's text (base64), before decoding, and any JSON string: 256 MiB
+  size_t max_joints = 65536;         // BVH joints + End Sites; glTF nodes
+  size_t max_depth = 1000;           // joint / node hierarchy depth (the root is depth 0)
+  size_t max_frames = 2'000'000;     // frames of a BVH clip, keys of one glTF sampler (4.6 h at 120 fps)
+  size_t max_channels = 100'000;     // channels of one clip (BVH: CHANNELS entries; glTF: animation channels)
+  double max_duration_s = 86'400.0;  // one clip's length in seconds (a day)
+  size_t max_total_keys = 50'000'000;  // glTF: keys over every channel of every animation (accessors may share bytes)
+};
+
+struct LoadOptions {
+  // Off (the default): a glTF's external buffer and image URIs must resolve, after percent-decoding,
+  // `..` and symlinks, to a file inside the model's folder (compared by path components), and a URI
+  // that is absolute, escapes the folder or has a scheme other than data: is an Error naming the
+  // file and the URI. On: paths outside the folder are read too (other schemes stay an error).
+  bool allow_outside_uris = false;
+  LoadLimits limits;
+};
+
+// The options the readers use when none are given. The command line sets allow_outside_uris from
+// --allow-outside-uris before reading anything; change it only while no reader runs.
+LoadOptions& default_load_options();
+
 // By extension: .gltf / .glb -> read_gltf, .bvh -> read_bvh.
-Result<Character> load_character(const std::string& path);
+Result<Character> load_character(const std::string& path, const LoadOptions& options = default_load_options());
+std::string file_name_component(const std::string& name);
 
 // glTF 2.0. Picks the skin whose joints drive the most animation channels (ties: the most joints,
 // then the first) and says which in Character::notes. Inverse bind matrices are read in world space
 // or in the skinned mesh node's space, whichever puts the bind pose where the node hierarchy does.
 // Every animation becomes a Clip (channels on joint and ancestor nodes; other channels and morph
 // weights stay in the asset for export).
-Result<Character> read_gltf(const std::string& path);
+Result<Character> read_gltf(const std::string& path, const LoadOptions& options = default_load_options());
 
 // BVH: ROOT / JOINT / End Site, OFFSET, CHANNELS (3 or 6, any order), MOTION. End Sites become leaf
 // joints flagged end_site. Position channels replace the OFFSET; rotations compose in the listed
 // order, in degrees. One clip, named after the file stem, frame k at k x frame time. A Frames count
 // that disagrees with the rows present is a note (the rows present are used), not an error.
-Result<Character> read_bvh(const std::string& path);
+Result<Character> read_bvh(const std::string& path, const LoadOptions& options = default_load_options());
 
 // Writes `target` back with every original element of its asset (meshes, materials, images,
 // skins, other animations) plus `new_clips` as new animations (LINEAR samplers, times in seconds).

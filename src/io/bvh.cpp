@@ -25,6 +25,7 @@
 
 #include "bvh_internal.h"
 #include "chainshift/io.h"
+#include "io_util.h"
 
 namespace chainshift::io {
 
@@ -90,9 +91,8 @@ using bvh_detail::AxisOrder;
 
 constexpr double kPi = 3.14159265358979323846;
 constexpr double kDegToRad = kPi / 180.0;
-// Limits on what counts as a sane file; beyond them the input is rejected rather than trusted.
-constexpr long long kMaxFrames = 10'000'000;  // a day of 120 fps capture
-constexpr double kMaxMagnitude = 1e9;        // any OFFSET, position or angle value
+// Beyond this the input is rejected rather than trusted (the other limits are LoadLimits).
+constexpr double kMaxMagnitude = 1e9;  // any OFFSET, position or angle value
 
 bool iequals(std::string_view a, std::string_view b) {
   if (a.size() != b.size()) return false;
@@ -183,7 +183,8 @@ struct ParsedJoint {
 
 class BvhParser {
  public:
-  BvhParser(std::string path, std::string_view text) : path_(std::move(path)), lex_(text) {}
+  BvhParser(std::string path, std::string_view text, const LoadLimits& limits)
+      : path_(std::move(path)), lex_(text), limits_(limits) {}
 
   Character parse() {
     parse_hierarchy();
@@ -260,7 +261,14 @@ class BvhParser {
     if (tok.text != "{") fail(tok.line, "expected '{' after " + joint_label(joint) + ", found " + quoted(tok.text));
   }
 
+  // Every limit is checked as the element is read: "line 12: ... (LoadLimits::max_depth)".
+  [[noreturn]] void fail_limit_at(int line, const std::string& what, uint64_t value, uint64_t limit, const char* name) const {
+    fail_limit(path_ + ": line " + std::to_string(line), what, value, limit, name);
+  }
+
   int add_joint(std::string name, int parent, int line, bool end_site) {
+    if (joints_.size() >= limits_.max_joints)
+      fail_limit_at(line, "the joint count (End Sites included)", joints_.size() + 1, limits_.max_joints, "max_joints");
     ParsedJoint joint;
     joint.name = std::move(name);
     joint.parent = parent;
@@ -300,6 +308,9 @@ class BvhParser {
     }
     // Motion columns follow the order in which CHANNELS lines appear in the file.
     channel_order_.push_back(j);
+    channel_count_ += joint.channels.size();
+    if (channel_count_ > limits_.max_channels)
+      fail_limit_at(keyword.line, "the channel count", channel_count_, limits_.max_channels, "max_channels");
   }
 
   void parse_hierarchy() {
@@ -345,6 +356,8 @@ class BvhParser {
         }
         expect_open(child);
         open.push_back(child);
+        if (open.size() - 1 > limits_.max_depth)
+          fail_limit_at(tok.line, "the hierarchy depth of " + joint_label(child), open.size() - 1, limits_.max_depth, "max_depth");
       } else if (tok.text == "}") {
         if (!joints_[j].has_offset) fail(tok.line, joint_label(j) + " has no OFFSET");
         open.pop_back();
@@ -411,13 +424,20 @@ class BvhParser {
     const Token frames_tok = keyed_value("Frames:", "Frames:");
     const long long declared = parse_integer(frames_tok, "Frames");
     if (declared < 0) fail(frames_tok.line, "negative frame count " + std::to_string(declared));
-    if (declared > kMaxFrames) fail(frames_tok.line, "frame count " + std::to_string(declared) + " is not plausible");
+    if (static_cast<unsigned long long>(declared) > limits_.max_frames)
+      fail_limit_at(frames_tok.line, "the frame count ('Frames:')", static_cast<uint64_t>(declared), limits_.max_frames, "max_frames");
     const Token frame_word = next_or_fail("in MOTION (expected 'Frame Time:')");
     if (!iequals(frame_word.text, "Frame"))
       fail(frame_word.line, "expected 'Frame Time:' in MOTION, found " + quoted(frame_word.text));
     const Token time_tok = keyed_value("Time:", "Frame Time:");
     const double frame_time = parse_number(time_tok, "Frame Time");
     if (!(frame_time > 0.0)) fail(time_tok.line, "Frame Time " + std::string(time_tok.text) + " is not positive");
+    const auto check_duration = [&](long long frames) {
+      if (static_cast<double>(frames) * frame_time > limits_.max_duration_s)
+        fail(time_tok.line, std::to_string(frames) + " frames of " + std::string(time_tok.text) + " s last " +
+                                std::to_string(static_cast<double>(frames) * frame_time) + " s, over the limit of " +
+                                std::to_string(limits_.max_duration_s) + " s (LoadLimits::max_duration_s)");
+    };
 
     // One output channel per animated joint property.
     Clip clip;
@@ -452,13 +472,15 @@ class BvhParser {
       }
       if (count != width)
         fail(line, what + ": expected " + std::to_string(width) + " values, found " + std::to_string(count));
-      if (present >= kMaxFrames) fail(line, "more than " + std::to_string(kMaxFrames) + " frames");
+      if (static_cast<unsigned long long>(present) >= limits_.max_frames)
+        fail_limit_at(line, "the count of motion rows", static_cast<uint64_t>(present) + 1, limits_.max_frames, "max_frames");
       append_frame(row, rotation_channel, translation_channel, clip);
       ++present;
     }
 
     // Without channels there are no rows to count; the declared count is all there is.
     const long long frames = width == 0 ? declared : present;
+    check_duration(frames);
     if (width > 0 && present != declared)
       notes_.push_back(path_ + ": 'Frames: " + std::to_string(declared) + "' but " + std::to_string(present) +
                        " complete motion rows are present; using " + std::to_string(present));
@@ -513,8 +535,10 @@ class BvhParser {
 
   std::string path_;
   Lexer lex_;
+  const LoadLimits& limits_;
   std::vector<ParsedJoint> joints_;
   std::vector<int> channel_order_;  // joints in the order of their CHANNELS lines
+  size_t channel_count_ = 0;
   std::unordered_map<std::string, int> name_lines_;
   std::vector<std::string> notes_;
 };
@@ -837,23 +861,12 @@ std::string write_bvh_text(const Skeleton& skeleton, const DenseClip& dense, con
   return out;
 }
 
-std::string read_text(const std::string& path) {
-  std::error_code ec;
-  if (!std::filesystem::is_regular_file(path, ec)) throw Error(path + ": no such file");
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw Error(path + ": cannot open");
-  std::ostringstream buffer;
-  buffer << in.rdbuf();
-  if (in.bad()) throw Error(path + ": read failed");
-  return std::move(buffer).str();
-}
-
 }  // namespace
 
-Result<Character> read_bvh(const std::string& path) {
+Result<Character> read_bvh(const std::string& path, const LoadOptions& options) {
   try {
-    const std::string text = read_text(path);
-    return BvhParser(path, text).parse();
+    const std::string text = read_file_limited(path, options.limits.max_file_bytes);
+    return BvhParser(path, text, options.limits).parse();
   } catch (const Error& e) {
     return e;
   } catch (const std::bad_alloc&) {

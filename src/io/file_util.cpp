@@ -1,14 +1,141 @@
+#include <algorithm>
+#include <cctype>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <random>
 #include <system_error>
+#include <vector>
 
 #include "chainshift/io.h"
+#include "io_util.h"
 
 namespace chainshift::io {
 
 namespace fs = std::filesystem;
+
+LoadOptions& default_load_options() {
+  static LoadOptions options;
+  return options;
+}
+
+void fail_limit(const std::string& file, const std::string& what, uint64_t value, uint64_t limit, const char* limit_name) {
+  throw Error(file + ": " + what + " is " + std::to_string(value) + ", over the limit of " + std::to_string(limit) +
+              " (LoadLimits::" + limit_name + ")");
+}
+
+namespace {
+
+// Opens a regular file of at most max_bytes; returns its size.
+uintmax_t open_limited(const std::string& path, uint64_t max_bytes, std::ifstream& in) {
+  std::error_code ec;
+  if (!fs::exists(path, ec)) throw Error(path + ": no such file");
+  if (!fs::is_regular_file(path, ec)) throw Error(path + ": not a regular file");
+  const uintmax_t size = fs::file_size(path, ec);
+  if (ec) throw Error(path + ": cannot read the file size: " + ec.message());
+  if (size > max_bytes) fail_limit(path, "the file size in bytes", size, max_bytes, "max_file_bytes");
+  in.open(path, std::ios::binary);
+  if (!in) throw Error(path + ": cannot open the file");
+  return size;
+}
+
+}  // namespace
+
+std::string read_file_limited(const std::string& path, uint64_t max_bytes) {
+  std::ifstream in;
+  const uintmax_t size = open_limited(path, max_bytes, in);
+  std::string bytes(static_cast<size_t>(size), '\0');
+  in.read(bytes.data(), static_cast<std::streamsize>(size));
+  bytes.resize(static_cast<size_t>(in.gcount()));  // a file that grew since its size was read is not read further
+  if (in.bad()) throw Error(path + ": read error");
+  return bytes;
+}
+
+void read_file_blocks(const std::string& path, uint64_t max_bytes, const std::function<void(const char*, size_t)>& on_block) {
+  std::ifstream in;
+  const uintmax_t size = open_limited(path, max_bytes, in);
+  std::vector<char> block(size_t{1} << 20);
+  for (uintmax_t done = 0; done < size && in;) {
+    in.read(block.data(), static_cast<std::streamsize>(std::min<uintmax_t>(block.size(), size - done)));
+    const size_t n = static_cast<size_t>(in.gcount());
+    if (n == 0) break;
+    on_block(block.data(), n);
+    done += n;
+  }
+  if (in.bad()) throw Error(path + ": read error");
+}
+
+std::string read_file_range(const std::string& path, uint64_t offset, size_t n) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw Error(path + ": cannot open the file");
+  in.seekg(static_cast<std::streamoff>(offset));
+  std::string bytes(n, '\0');
+  if (in) in.read(bytes.data(), static_cast<std::streamsize>(n));
+  bytes.resize(in ? n : static_cast<size_t>(std::max<std::streamsize>(in.gcount(), 0)));
+  return bytes;
+}
+
+namespace {
+int hex_digit(char c) {
+  if (c >= '0' && c <= '9') return c - '0';
+  if (c >= 'a' && c <= 'f') return c - 'a' + 10;
+  if (c >= 'A' && c <= 'F') return c - 'A' + 10;
+  return -1;
+}
+}  // namespace
+
+std::string percent_decode(const std::string& text) {
+  std::string out;
+  for (size_t i = 0; i < text.size(); ++i) {
+    if (text[i] == '%' && i + 2 < text.size() && hex_digit(text[i + 1]) >= 0 && hex_digit(text[i + 2]) >= 0) {
+      out += static_cast<char>(hex_digit(text[i + 1]) * 16 + hex_digit(text[i + 2]));
+      i += 2;
+    } else {
+      out += text[i];
+    }
+  }
+  return out;
+}
+
+bool has_uri_scheme(const std::string& uri) {
+  if (uri.empty() || !std::isalpha(static_cast<unsigned char>(uri[0]))) return false;
+  for (size_t i = 1; i < uri.size(); ++i) {
+    const unsigned char c = static_cast<unsigned char>(uri[i]);
+    if (c == ':') return true;
+    if (!std::isalnum(c) && c != '+' && c != '-' && c != '.') return false;
+  }
+  return false;
+}
+
+fs::path canonical_folder(const fs::path& folder) {
+  std::error_code ec;
+  fs::path p = fs::weakly_canonical(fs::absolute(folder, ec), ec);
+  if (ec) p = fs::absolute(folder, ec).lexically_normal();
+  return p;
+}
+
+bool resolves_inside(const fs::path& canonical_root, const fs::path& path) {
+  std::error_code ec;
+  const fs::path resolved = fs::weakly_canonical(path, ec);
+  if (ec) return false;
+  auto p = resolved.begin();
+  for (const fs::path& part : canonical_root) {
+    if (part.empty()) continue;  // the empty last element of a root written with a trailing '/'
+    if (p == resolved.end() || *p != part) return false;
+    ++p;
+  }
+  return p != resolved.end() && !p->empty();  // strictly inside: the folder itself is no file in it
+}
+
+bool write_file_checked(const fs::path& path, std::string_view bytes) {
+  std::ofstream out(path, std::ios::binary | std::ios::trunc);
+  if (out) out.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
+  if (out) out.close();
+  if (out) return true;
+  std::error_code ec;
+  fs::remove(path, ec);
+  return false;
+}
 
 Status write_file_atomically(const std::string& path, std::string_view bytes) {
   const fs::path target(path);
@@ -18,16 +145,10 @@ Status write_file_atomically(const std::string& path, std::string_view bytes) {
   std::random_device rd;
   const fs::path temp = folder / ("." + target.filename().string() + ".tmp" + std::to_string(rd()));
   {
-    std::ofstream out(temp, std::ios::binary | std::ios::trunc);
-    if (!out) return Error(path + ": cannot create a temporary file in '" + folder.string() + "'");
-    out.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
-    out.flush();
-    if (!out) {
-      out.close();
-      fs::remove(temp, ec);
-      return Error(path + ": write failed (disk full?)");
-    }
+    std::ofstream probe(temp, std::ios::binary | std::ios::trunc);
+    if (!probe) return Error(path + ": cannot create a temporary file in '" + folder.string() + "'");
   }
+  if (!write_file_checked(temp, bytes)) return Error(path + ": write failed (disk full?)");
   fs::rename(temp, target, ec);
   if (ec) {
     const std::string reason = ec.message();

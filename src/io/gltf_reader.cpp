@@ -15,6 +15,7 @@
 
 #include "chainshift/io.h"
 #include "gltf_internal.h"
+#include "io_util.h"
 
 namespace chainshift::io {
 
@@ -24,14 +25,6 @@ namespace {
 
 std::string str(size_t v) { return std::to_string(v); }
 
-std::string read_whole_file(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) fail(path, "cannot open the file");
-  std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-  if (in.bad()) fail(path, "read error");
-  return bytes;
-}
-
 uint32_t le32(const std::string& b, size_t at) {
   uint32_t v = 0;
   std::memcpy(&v, b.data() + at, 4);
@@ -40,27 +33,35 @@ uint32_t le32(const std::string& b, size_t at) {
 
 constexpr uint32_t kChunkJson = 0x4E4F534A;  // "JSON"
 constexpr uint32_t kChunkBin = 0x004E4942;   // "BIN\0"
+constexpr int kMaxGlbChunks = 64;            // JSON, BIN and room for extension chunks
 
 // The GLB container (glTF 2.0 §4.4): header, then a JSON chunk and at most one BIN chunk read by
 // tinygltf. Checked here because tinygltf trusts the BIN chunk's length field by 8 bytes too much.
-// Returns the JSON chunk's position and length.
-std::pair<size_t, size_t> check_glb(const std::string& file, const std::string& b) {
-  if (b.size() < 12)
-    fail(file, "GLB header: the file has " + str(b.size()) + " bytes, fewer than the 12-byte header (truncated or not a GLB file)");
-  if (b.compare(0, 4, "glTF") != 0) fail(file, "GLB header: bad magic (the file does not start with 'glTF')");
-  if (le32(b, 4) != 2) fail(file, "GLB header: container version " + std::to_string(le32(b, 4)) + ", expected 2");
-  const size_t length = le32(b, 8);
-  if (length > b.size())
-    fail(file, "GLB header: length field says " + str(length) + " bytes but the file has " + str(b.size()) + " (truncated)");
-  if (length < b.size())
-    fail(file, "GLB header: length field says " + str(length) + " bytes but the file has " + str(b.size()) +
+// `read(at, n)` gives the file's bytes [at, at + n): the check runs on the file before its body is
+// read (only the header and the chunk headers), and again on the bytes read. Returns the JSON
+// chunk's position and length.
+template <class ReadAt>
+std::pair<size_t, size_t> check_glb(const std::string& file, uint64_t file_size, const LoadLimits& limits, ReadAt read) {
+  const std::string header = read(0, 12);
+  if (header.size() < 12)
+    fail(file, "GLB header: the file has " + str(file_size) + " bytes, fewer than the 12-byte header (truncated or not a GLB file)");
+  if (header.compare(0, 4, "glTF") != 0) fail(file, "GLB header: bad magic (the file does not start with 'glTF')");
+  if (le32(header, 4) != 2) fail(file, "GLB header: container version " + std::to_string(le32(header, 4)) + ", expected 2");
+  const size_t length = le32(header, 8);
+  if (length > file_size)
+    fail(file, "GLB header: length field says " + str(length) + " bytes but the file has " + str(file_size) + " (truncated)");
+  if (length < file_size)
+    fail(file, "GLB header: length field says " + str(length) + " bytes but the file has " + str(file_size) +
                    " (corrupt length or trailing data)");
   std::pair<size_t, size_t> json{0, 0};
   size_t at = 12;
   for (int chunk = 0; at < length; ++chunk) {
     const std::string name = "GLB chunk " + std::to_string(chunk);
+    if (chunk == kMaxGlbChunks) fail(file, name + ": more than " + std::to_string(kMaxGlbChunks) + " chunks");
     if (length - at < 8) fail(file, name + ": its 8-byte header at byte " + str(at) + " runs past the end of the file (truncated)");
-    const size_t chunk_length = le32(b, at), type = le32(b, at + 4);
+    const std::string chunk_header = read(at, 8);
+    if (chunk_header.size() < 8) fail(file, name + ": its header at byte " + str(at) + " cannot be read (truncated)");
+    const size_t chunk_length = le32(chunk_header, 0), type = le32(chunk_header, 4);
     if (chunk_length > length - at - 8)
       fail(file, name + ": length " + str(chunk_length) + " at byte " + str(at) + " runs past the end of the file (truncated)");
     if (chunk == 0) {
@@ -70,12 +71,66 @@ std::pair<size_t, size_t> check_glb(const std::string& file, const std::string& 
     } else if (chunk == 1) {
       if (type != kChunkBin) fail(file, name + ": the second chunk must be a BIN chunk (other chunk types are not supported)");
       if (chunk_length % 4 != 0) fail(file, name + ": BIN chunk length " + str(chunk_length) + " is not a multiple of 4");
+      if (chunk_length > limits.max_buffer_bytes)
+        fail_limit(file, name + ": the BIN chunk's length in bytes", chunk_length, limits.max_buffer_bytes, "max_buffer_bytes");
     }
     at += 8 + chunk_length;
   }
   if (json.second == 0) fail(file, "GLB: no JSON chunk (truncated)");
   return json;
 }
+
+// Refuses any JSON string longer than the data-URI limit before the document is parsed, block by
+// block as the file is read: a 500 MB data URI is refused once its first max_data_uri_bytes are
+// read, without being parsed, copied or decoded.
+class StringLengthScan {
+ public:
+  StringLengthScan(std::string file, uint64_t max_string) : file_(std::move(file)), max_(max_string) {}
+
+  // The bytes that follow those already fed (memchr for the quotes and backslashes: data URIs hold
+  // neither, so a long one is crossed at memory speed).
+  void feed(const char* p, size_t n) {
+    const uint64_t base = pos_;
+    pos_ += n;
+    size_t i = 0;
+    if (in_string_ && escape_ && n > 0) escape_ = false, i = 1;
+    while (i < n) {
+      if (!in_string_) {
+        const void* q = std::memchr(p + i, '"', n - i);
+        if (!q) break;
+        i = static_cast<size_t>(static_cast<const char*>(q) - p) + 1;
+        in_string_ = true;
+        start_ = base + i;
+        continue;
+      }
+      const auto* quote = static_cast<const char*>(std::memchr(p + i, '"', n - i));
+      const size_t limit = quote ? static_cast<size_t>(quote - p) : n;
+      const auto* backslash = static_cast<const char*>(std::memchr(p + i, '\\', limit - i));
+      if (backslash) {  // skip the escaped character, which may be the next block's first
+        i = static_cast<size_t>(backslash - p) + 2;
+        if (i > n) escape_ = true;
+        continue;
+      }
+      if (!quote) break;
+      in_string_ = false;
+      check(base + limit - start_);
+      i = limit + 1;
+    }
+    if (in_string_) check(pos_ - start_);
+  }
+
+ private:
+  void check(uint64_t length) const {
+    if (length > max_)
+      fail_limit(file_, "JSON: the length in bytes of the string at byte " + std::to_string(start_ - 1) + " (a data URI?)" +
+                            (in_string_ ? " (at least)" : ""),
+                 length, max_, "max_data_uri_bytes");
+  }
+  std::string file_;
+  uint64_t max_;
+  uint64_t pos_ = 0, start_ = 0;
+  bool in_string_ = false, escape_ = false;
+};
 
 constexpr size_t kMaxJsonDepth = 256;
 
@@ -151,11 +206,36 @@ class JsonChecker : public nlohmann::json_sax<nlohmann::json> {
   }
 };
 
+// An external buffer or image URI: data: URIs within the size limit; otherwise no scheme, and (unless
+// allowed) a relative path that, percent-decoded, with `..` and symlinks resolved, names a file
+// inside the model's folder.
+void check_uri_confined(const std::string& file, const std::string& where, const std::string& uri, const LoadOptions& options,
+                        const std::filesystem::path& folder) {
+  if (uri.empty()) return;
+  const std::string shown = "uri '" + (uri.size() > 200 ? uri.substr(0, 200) + "..." : uri) + "'";
+  if (uri.rfind("data:", 0) == 0) {
+    if (uri.size() > options.limits.max_data_uri_bytes)
+      fail_limit(file, where + ": the data URI's length in bytes", uri.size(), options.limits.max_data_uri_bytes, "max_data_uri_bytes");
+    return;
+  }
+  if (has_uri_scheme(uri)) fail(file, where + ": " + shown + " has a scheme other than data: (only files in the model's folder are read)");
+  const std::string decoded = percent_decode(uri);
+  if (decoded.find('\0') != std::string::npos) fail(file, where + ": " + shown + " holds a NUL byte");
+  if (options.allow_outside_uris) return;
+  const std::string allow = " (LoadOptions::allow_outside_uris, --allow-outside-uris, allows it)";
+  if (std::filesystem::path(decoded).is_absolute() || decoded[0] == '\\')
+    fail(file, where + ": " + shown + " is an absolute path, outside the model's folder" + allow);
+  if (!resolves_inside(folder, folder / decoded))
+    fail(file, where + ": " + shown + " resolves outside the model's folder '" + folder.string() + "'" + allow);
+}
+
 // What tinygltf would choke on before our own checks run (see JsonChecker), and images whose
 // bufferView bytes lie outside their buffer (tinygltf hands that range to the image callback
 // unchecked).
-void check_json(const std::string& file, const char* text, size_t size) {
+void check_json(const std::string& file, const char* text, size_t size, const LoadOptions& options,
+                const std::filesystem::path& folder) {
   if (size == 0) fail(file, "JSON: the document is empty");
+  const LoadLimits& limits = options.limits;
   JsonChecker checker;
   if (!nlohmann::json::sax_parse(text, text + size, &checker)) fail(file, "JSON: " + checker.problem);
   const nlohmann::json doc = nlohmann::json::parse(text, text + size);
@@ -172,6 +252,29 @@ void check_json(const std::string& file, const char* text, size_t size) {
   const auto& images = array("images");
   const auto& views = array("bufferViews");
   const auto& buffers = array("buffers");
+  if (array("nodes").size() > limits.max_joints) fail_limit(file, "the node count", array("nodes").size(), limits.max_joints, "max_joints");
+  for (size_t i = 0; i < buffers.size(); ++i) {
+    if (!buffers[i].is_object()) continue;
+    const uint64_t length = unsigned_at(buffers[i], "byteLength", 0);
+    if (length > limits.max_buffer_bytes)
+      fail_limit(file, "buffer " + str(i) + ": byteLength", length, limits.max_buffer_bytes, "max_buffer_bytes");
+  }
+  const auto check_uri = [&](const nlohmann::json& element, const std::string& where) {
+    const auto it = element.find("uri");
+    if (it == element.end() || !it->is_string()) return;
+    check_uri_confined(file, where, it->get<std::string>(), options, folder);
+  };
+  for (size_t i = 0; i < buffers.size(); ++i)
+    if (buffers[i].is_object()) check_uri(buffers[i], "buffer " + str(i));
+  for (size_t i = 0; i < images.size(); ++i)
+    if (images[i].is_object()) check_uri(images[i], "image " + str(i));
+  const auto& animations = array("animations");
+  for (size_t i = 0; i < animations.size(); ++i) {
+    if (!animations[i].is_object()) continue;
+    const auto it = animations[i].find("channels");
+    if (it != animations[i].end() && it->is_array() && it->size() > limits.max_channels)
+      fail_limit(file, "animation " + str(i) + ": the channel count", it->size(), limits.max_channels, "max_channels");
+  }
   for (size_t i = 0; i < images.size(); ++i) {
     if (!images[i].is_object()) continue;
     const uint64_t v = unsigned_at(images[i], "bufferView", UINT64_MAX);
@@ -188,20 +291,40 @@ void check_json(const std::string& file, const char* text, size_t size) {
   }
 }
 
-// External buffers and images are looked up beside the document only (tinygltf also tries the
-// process's working folder, which would pick up an unrelated file of the same name).
+// External buffers and images are looked up in the document's folder only (tinygltf also tries the
+// process's working folder, which would pick up an unrelated file of the same name), and, unless
+// allowed, must resolve inside it (check_uri_confined checked the URIs; this is the second line,
+// on the paths tinygltf actually opens). Each file's size is checked before it is read.
 struct BesideDocument {
-  std::string folder;  // absolute, with a trailing '/'
+  std::string folder;             // absolute, with a trailing '/', as tinygltf joins it
+  std::filesystem::path canonical;  // the folder's canonical path
+  const LoadOptions* options;
 };
 
+bool confined(const std::string& path, const BesideDocument& beside) {
+  return path.rfind(beside.folder, 0) == 0 && (beside.options->allow_outside_uris || resolves_inside(beside.canonical, path));
+}
+
 bool exists_beside_document(const std::string& path, void* user) {
-  const auto* beside = static_cast<const BesideDocument*>(user);
-  return path.rfind(beside->folder, 0) == 0 && tinygltf::FileExists(path, nullptr);
+  return confined(path, *static_cast<const BesideDocument*>(user)) && tinygltf::FileExists(path, nullptr);
 }
 
 std::string expand_nothing(const std::string& path, void*) { return path; }
 
-bool read_beside_document(std::vector<unsigned char>* out, std::string* err, const std::string& path, void*) {
+bool read_beside_document(std::vector<unsigned char>* out, std::string* err, const std::string& path, void* user) {
+  const auto& beside = *static_cast<const BesideDocument*>(user);
+  if (!confined(path, beside)) {
+    if (err) *err += "'" + path + "' lies outside the model's folder\n";
+    return false;
+  }
+  std::error_code ec;
+  const uintmax_t size = std::filesystem::file_size(path, ec);
+  if (!ec && size > beside.options->limits.max_buffer_bytes) {
+    if (err)
+      *err += "'" + path + "' has " + std::to_string(size) + " bytes, over the limit of " +
+              std::to_string(beside.options->limits.max_buffer_bytes) + " (LoadLimits::max_buffer_bytes)\n";
+    return false;
+  }
   return tinygltf::ReadWholeFile(out, err, path, nullptr);
 }
 
@@ -212,7 +335,7 @@ bool write_nothing(std::string* err, const std::string& path, const std::vector<
 
 // Index references and byte ranges of the whole document, so nothing below (and no writer that puts
 // the document back) meets an index or a byte range that is not there.
-void check_document(const std::string& file, const tinygltf::Model& m) {
+void check_document(const std::string& file, const tinygltf::Model& m, const LoadLimits& limits) {
   const auto ref = [&](const std::string& where, const char* kind, int index, size_t count, bool optional) {
     if (optional && index == -1) return;
     if (index < 0 || static_cast<size_t>(index) >= count)
@@ -303,14 +426,23 @@ void check_document(const std::string& file, const tinygltf::Model& m) {
     ref("skin " + str(i) + " inverseBindMatrices", "accessor", m.skins[i].inverseBindMatrices, m.accessors.size(), true);
     ref("skin " + str(i) + " skeleton", "node", m.skins[i].skeleton, m.nodes.size(), true);
   }
+  size_t keys = 0;  // over every sampler of every animation: accessors may share bytes, the keys read add up
   for (size_t i = 0; i < m.animations.size(); ++i) {
     const tinygltf::Animation& anim = m.animations[i];
+    if (anim.channels.size() > limits.max_channels)
+      fail_limit(file, "animation " + str(i) + ": the channel count", anim.channels.size(), limits.max_channels, "max_channels");
     for (size_t s = 0; s < anim.samplers.size(); ++s) {
       const std::string where = "animation " + str(i) + " sampler " + str(s);
       ref(where + " input", "accessor", anim.samplers[s].input, m.accessors.size(), false);
       ref(where + " output", "accessor", anim.samplers[s].output, m.accessors.size(), false);
+      const size_t count = m.accessors[anim.samplers[s].input].count;
+      if (count > limits.max_frames) fail_limit(file, where + " input: the key count", count, limits.max_frames, "max_frames");
     }
+    for (const auto& c : anim.channels)
+      if (c.sampler >= 0 && static_cast<size_t>(c.sampler) < anim.samplers.size()) keys += m.accessors[anim.samplers[c.sampler].input].count;
   }
+  if (keys > limits.max_total_keys)
+    fail_limit(file, "the key count over all animation channels", keys, limits.max_total_keys, "max_total_keys");
   for (size_t i = 0; i < m.scenes.size(); ++i)
     for (int node : m.scenes[i].nodes) ref("scene " + str(i), "node", node, m.nodes.size(), false);
   ref("the document's default scene", "scene", m.defaultScene, m.scenes.size(), true);
@@ -399,7 +531,7 @@ struct NodeGraph {
   std::vector<glm::mat4> world;       // default world transforms
 };
 
-NodeGraph build_graph(const std::string& file, const tinygltf::Model& m) {
+NodeGraph build_graph(const std::string& file, const tinygltf::Model& m, const LoadLimits& limits) {
   const int n = static_cast<int>(m.nodes.size());
   NodeGraph g;
   g.parent.assign(n, -1);
@@ -421,10 +553,14 @@ NodeGraph build_graph(const std::string& file, const tinygltf::Model& m) {
   std::vector<int> queue;
   for (int i = 0; i < n; ++i)
     if (g.parent[i] == -1) queue.push_back(i), reached[i] = 1, g.world[i] = g.local[i].matrix();
+  std::vector<size_t> depth(n, 0);
   for (size_t q = 0; q < queue.size(); ++q)
     for (int c : m.nodes[queue[q]].children) {
       g.world[c] = g.world[queue[q]] * g.local[c].matrix();
       reached[c] = 1;
+      depth[c] = depth[queue[q]] + 1;
+      if (depth[c] > limits.max_depth)
+        fail_limit(file, "node " + std::to_string(c) + ": the hierarchy depth", depth[c], limits.max_depth, "max_depth");
       queue.push_back(c);
     }
   for (int i = 0; i < n; ++i)
@@ -489,28 +625,40 @@ bool keep_image_bytes(tinygltf::Image* image, int index, std::string* err, std::
   return true;
 }
 
-Result<Character> read_gltf(const std::string& path) {
+Result<Character> read_gltf(const std::string& path, const LoadOptions& options) {
   try {
+    const LoadLimits& limits = options.limits;
     std::error_code ec;
     if (!std::filesystem::exists(path, ec)) return Error(path + ": no such file");
     if (!std::filesystem::is_regular_file(path, ec)) return Error(path + ": not a regular file");
-    const std::string bytes = read_whole_file(path);
-    if (bytes.size() > std::numeric_limits<uint32_t>::max()) return Error(path + ": larger than 4 GiB, which glTF does not allow");
+    const uint64_t size = std::filesystem::file_size(path, ec);
+    if (ec) return Error(path + ": cannot read the file size: " + ec.message());
     std::string ext = std::filesystem::path(path).extension().string();
     std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
-    // A GLB is recognised by its magic too, whatever the file is called.
-    const bool binary = ext == ".glb" || bytes.compare(0, 4, "glTF") == 0;
+    // A GLB is recognised by its magic too, whatever the file is called. Its header and chunk
+    // headers are checked against the file's size before the body is read.
+    const bool binary = ext == ".glb" || read_file_range(path, 0, 4) == "glTF";
+    if (binary) check_glb(path, size, limits, [&](uint64_t at, size_t n) { return read_file_range(path, at, n); });
+    if (size > std::numeric_limits<uint32_t>::max()) return Error(path + ": larger than 4 GiB, which glTF does not allow");
+    StringLengthScan scan(path, limits.max_data_uri_bytes);
+    // A .gltf is scanned before it is read (block by block, nothing kept); a .glb's JSON chunk once read.
+    if (!binary) read_file_blocks(path, limits.max_file_bytes, [&](const char* p, size_t n) { scan.feed(p, n); });
+    const std::string bytes = read_file_limited(path, limits.max_file_bytes);
     std::pair<size_t, size_t> json{0, bytes.size()};
-    if (binary) json = check_glb(path, bytes);
-    check_json(path, bytes.data() + json.first, json.second);
+    if (binary) {
+      json = check_glb(path, bytes.size(), limits, [&](uint64_t at, size_t n) { return bytes.substr(at, n); });
+      scan.feed(bytes.data() + json.first, json.second);
+    }
+    BesideDocument beside{std::filesystem::absolute(path).parent_path().string(), {}, &options};
+    beside.canonical = canonical_folder(beside.folder);
+    if (beside.folder.empty() || beside.folder.back() != '/') beside.folder += '/';
+    check_json(path, bytes.data() + json.first, json.second, options, beside.canonical);
 
     auto asset = std::make_shared<GltfAsset>();
     tinygltf::Model& m = asset->model;
     tinygltf::TinyGLTF loader;
     loader.SetImageLoader(keep_image_bytes, &m);
     loader.SetStoreOriginalJSONForExtrasAndExtensions(false);
-    BesideDocument beside{std::filesystem::absolute(path).parent_path().string()};
-    if (beside.folder.empty() || beside.folder.back() != '/') beside.folder += '/';
     loader.SetFsCallbacks({exists_beside_document, expand_nothing, read_beside_document, write_nothing, &beside});
     std::string err, warn;
     bool ok = false;
@@ -527,7 +675,7 @@ Result<Character> read_gltf(const std::string& path) {
       for (size_t at; (at = err.find('\n')) != std::string::npos;) err.replace(at, 1, "; ");
       return Error(path + ": cannot load the glTF document: " + (err.empty() ? "unknown error" : err));
     }
-    check_document(path, m);
+    check_document(path, m, limits);
 
     Character ch;
     ch.path = path;
@@ -535,7 +683,7 @@ Result<Character> read_gltf(const std::string& path) {
     for (size_t i = 0; i < m.images.size(); ++i)
       if (m.images[i].image.empty() && !m.images[i].uri.empty() && m.images[i].uri.rfind("data:", 0) != 0)
         ch.notes.push_back("image " + str(i) + " ('" + m.images[i].uri + "') cannot be read; a writer keeps the reference as it is");
-    const NodeGraph g = build_graph(path, m);
+    const NodeGraph g = build_graph(path, m, limits);
     const int skin_index = pick_skin(path, m, ch.notes);
     if (skin_index < 0) return Error(path + ": has no skin, so no skeleton to retarget (a skinned glTF is required)");
     asset->skin = skin_index;
@@ -743,6 +891,12 @@ Result<Character> read_gltf(const std::string& path) {
       for (float t : all_times)
         if (clip.frame_times.empty() || t - clip.frame_times.back() > 1e-6f) clip.frame_times.push_back(t);
       clip.duration = clip.frame_times.empty() ? 0.0f : clip.frame_times.back();
+      const std::string where = "animation " + std::to_string(ai) + " ('" + clip.name + "')";
+      if (clip.frame_times.size() > limits.max_frames)
+        fail_limit(path, where + ": the frame count", clip.frame_times.size(), limits.max_frames, "max_frames");
+      if (clip.duration > limits.max_duration_s)
+        return Error(path + ": " + where + ": the duration is " + std::to_string(clip.duration) + " s, over the limit of " +
+                     std::to_string(limits.max_duration_s) + " s (LoadLimits::max_duration_s)");
       ch.clips.push_back(std::move(clip));
     }
     s.validate(path);
@@ -755,11 +909,11 @@ Result<Character> read_gltf(const std::string& path) {
   }
 }
 
-Result<Character> load_character(const std::string& path) {
+Result<Character> load_character(const std::string& path, const LoadOptions& options) {
   std::string ext = std::filesystem::path(path).extension().string();
   std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
-  if (ext == ".gltf" || ext == ".glb") return read_gltf(path);
-  if (ext == ".bvh") return read_bvh(path);
+  if (ext == ".gltf" || ext == ".glb") return read_gltf(path, options);
+  if (ext == ".bvh") return read_bvh(path, options);
   return Error(path + ": unknown file type '" + ext + "' (expected .gltf, .glb or .bvh)");
 }
 

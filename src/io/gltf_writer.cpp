@@ -15,9 +15,13 @@
 #include <map>
 #include <random>
 #include <set>
+#include <sstream>
 
 #include "chainshift/io.h"
 #include "gltf_internal.h"
+#include "io_util.h"
+
+#include <nlohmann/json.hpp>
 
 namespace chainshift::io {
 
@@ -59,31 +63,16 @@ int append_accessor(tinygltf::Model& m, const std::vector<float>& values, int ty
   return static_cast<int>(m.accessors.size()) - 1;
 }
 
-// Image files written beside a .gltf: one name per image, never one of the .bin names.
+// Image files written beside a .gltf: one name per image, never one of the .bin names, always into
+// `folder` (the writer's temporary folder), whatever folder tinygltf passes.
 struct ImageFiles {
+  fs::path folder;
   std::set<std::string> used;
+  std::string failed;  // an image file that could not be written completely
 };
 
-int hex_digit(char c) {
-  if (c >= '0' && c <= '9') return c - '0';
-  if (c >= 'a' && c <= 'f') return c - 'a' + 10;
-  if (c >= 'A' && c <= 'F') return c - 'A' + 10;
-  return -1;
-}
-
-// The file name a relative URI's last segment stands for ("my%20skin.png" -> "my skin.png").
-std::string decode_uri_name(const std::string& name) {
-  std::string out;
-  for (size_t i = 0; i < name.size(); ++i) {
-    if (name[i] == '%' && i + 2 < name.size() && hex_digit(name[i + 1]) >= 0 && hex_digit(name[i + 2]) >= 0) {
-      out += static_cast<char>(hex_digit(name[i + 1]) * 16 + hex_digit(name[i + 2]));
-      i += 2;
-    } else {
-      out += name[i];
-    }
-  }
-  return out;
-}
+// A .glb embeds its images: nothing is written beside it, every URI left stays as it is.
+bool keep_image_uri(const std::string*, const std::string*, const tinygltf::Image*, bool, std::string*, void*) { return false; }
 
 // A URI for a file name we chose (letters, digits and -._~ as they are, the rest %-escaped).
 std::string encode_uri_name(const std::string& name) {
@@ -99,21 +88,25 @@ std::string encode_uri_name(const std::string& name) {
 // Writes an image's original bytes beside the .gltf under its own file name (a numbered variant
 // when two images share one). Images that kept no bytes (their file was missing when read) and
 // data URIs keep their original URI.
-bool copy_image_bytes(const std::string* basepath, const std::string* filename, const tinygltf::Image* image, bool,
+bool copy_image_bytes(const std::string*, const std::string* filename, const tinygltf::Image* image, bool,
                       std::string* out_uri, void* user) {
   if (image->uri.empty() || image->uri.rfind("data:", 0) == 0 || image->image.empty()) return false;
   auto* files = static_cast<ImageFiles*>(user);
-  std::string name = decode_uri_name(*filename);
-  if (name.empty() || name == "." || name == ".." || name.find_first_of("/\\") != std::string::npos) name = "image";
+  std::string name = percent_decode(*filename);
+  // A name is one component inside the output's folder: no separator, no NUL, no "." or "..".
+  if (name.empty() || name == "." || name == ".." || name.find_first_of(std::string("/\\\0", 3)) != std::string::npos)
+    name = "image";
   const fs::path original(name);
   for (int k = 1; files->used.count(name); ++k)
     name = original.stem().string() + "_" + std::to_string(k) + original.extension().string();
   files->used.insert(name);
-  std::ofstream out(fs::path(*basepath) / name, std::ios::binary);
-  out.write(reinterpret_cast<const char*>(image->image.data()), static_cast<std::streamsize>(image->image.size()));
-  out.close();
-  *out_uri = name == decode_uri_name(*filename) ? *filename : encode_uri_name(name);
-  return static_cast<bool>(out);
+  const std::string_view bytes(reinterpret_cast<const char*>(image->image.data()), image->image.size());
+  if (!write_file_checked(files->folder / name, bytes)) {
+    files->failed = name;
+    return false;
+  }
+  *out_uri = name == percent_decode(*filename) ? *filename : encode_uri_name(name);
+  return true;
 }
 
 // Checks a new clip before anything is written: the glTF it becomes must be valid.
@@ -275,7 +268,7 @@ Status write_gltf(const Character& target, std::span<const Clip> new_clips, cons
     // tinygltf saves each buffer under its URI as given; the file must carry the decoded name.
     std::vector<std::pair<std::string, std::string>> saved_as;  // (URI, file name)
     for (const auto& b : m.buffers)
-      if (!binary && b.uri != decode_uri_name(b.uri)) saved_as.emplace_back(b.uri, decode_uri_name(b.uri));
+      if (!binary && b.uri != percent_decode(b.uri)) saved_as.emplace_back(b.uri, percent_decode(b.uri));
 
     // Everything is written into a fresh temporary folder beside the output, then moved into place
     // file by file, the main file last. Files it replaces are kept in the temporary folder until
@@ -291,11 +284,30 @@ Status write_gltf(const Character& target, std::span<const Clip> new_clips, cons
         fs::remove_all(dir, e);
       }
     } cleanup{temp};
+    // tinygltf does not check its own writes, so whatever it writes is checked here: a .glb is
+    // serialised in memory and written by write_file_checked; for a .gltf the .bin files must have
+    // their buffers' sizes and the document must parse (a short write truncates it).
     tinygltf::TinyGLTF writer;
-    writer.SetImageWriter(copy_image_bytes, &image_files);
-    if (!writer.WriteGltfSceneToFile(&m, (temp / out.filename()).string(), /*embedImages=*/false,
-                                     /*embedBuffers=*/false, /*prettyPrint=*/!binary, /*writeBinary=*/binary))
-      return Error(out_path + ": writing the glTF document failed (disk full?)");
+    image_files.folder = temp;
+    const fs::path main_file = temp / out.filename();
+    if (binary) {
+      writer.SetImageWriter(keep_image_uri, nullptr);
+      std::ostringstream glb;
+      if (!writer.WriteGltfSceneToStream(&m, glb, /*prettyPrint=*/false, /*writeBinary=*/true) ||
+          !write_file_checked(main_file, glb.view()))
+        return Error(out_path + ": writing the glTF document failed (disk full?)");
+    } else {
+      writer.SetImageWriter(copy_image_bytes, &image_files);
+      const bool written = writer.WriteGltfSceneToFile(&m, main_file.string(), /*embedImages=*/false,
+                                                       /*embedBuffers=*/false, /*prettyPrint=*/true, /*writeBinary=*/false);
+      if (!image_files.failed.empty())
+        return Error(out_path + ": writing the image file '" + image_files.failed + "' failed (disk full?)");
+      bool complete = written;
+      for (const auto& b : m.buffers) complete = complete && fs::file_size(temp / b.uri, ec) == b.data.size() && !ec;
+      const std::string text = complete ? read_file_limited(main_file.string(), UINT64_MAX) : std::string();
+      if (!complete || text.empty() || text.back() != '\n' || !nlohmann::json::accept(text))
+        return Error(out_path + ": writing the glTF document failed (disk full?)");
+    }
     for (const auto& [uri, name] : saved_as) {
       fs::rename(temp / uri, temp / name, ec);
       if (ec) return Error(out_path + ": cannot name the buffer file '" + name + "': " + ec.message());

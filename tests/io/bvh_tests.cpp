@@ -662,10 +662,15 @@ TEST(BvhBroken, StructureErrors) {
                "End Site of 'A' cannot have CHANNELS");
   expect_error(path, std::string("HIERARCHY\nROOT A\n{\n OFFSET 0 0 0\n}\nROOT B\n{\n OFFSET 0 0 0\n}\nMOTION\n"), "second ROOT");
   expect_error(path, std::string(1000, '\0'), "HIERARCHY");
-  // Deep nesting must not exhaust the stack.
+  // Deep nesting must not exhaust the stack: refused by the depth limit (LoadLimits::max_depth), and
+  // with the depth and joint limits lifted, parsed to the end without recursion.
   std::string deep = "HIERARCHY\nROOT J0\n{\nOFFSET 0 0 0\n";
   for (int k = 1; k < 200000; ++k) deep += "JOINT J" + std::to_string(k) + "\n{\nOFFSET 0 1 0\n";
+  expect_error(path, deep, "LoadLimits::max_depth");
+  const io::LoadOptions saved = io::default_load_options();
+  io::default_load_options().limits.max_depth = io::default_load_options().limits.max_joints = 1'000'000;
   expect_error(path, deep, "missing '}'");
+  io::default_load_options() = saved;
 }
 
 TEST(BvhBroken, RowsAndFrameCounts) {
