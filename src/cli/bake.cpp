@@ -469,6 +469,7 @@ void register_bake(CLI::App& app) {
       "Outputs: DIR/<source stem>__<target stem>.<format>; for bvh one file per clip, "
       "DIR/<source stem>__<target stem>__<clip>.bvh. A failing job is reported and the others go on; the exit "
       "code is 0 only when every job succeeded.");
+  add_input_options(sub);
   sub->add_option("--source", a->sources, "Source files or folders (a folder: its .bvh/.glb/.gltf files, sorted, not recursive)")
       ->required();
   sub->add_option("--target", a->targets, "Target files or folders")->required();

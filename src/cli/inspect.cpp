@@ -1,7 +1,9 @@
 // chainshift inspect FILE [--clip NAME] [--json]
+#include <algorithm>
 #include <cstdio>
 #include <iostream>
 #include <memory>
+#include <string>
 
 #include <nlohmann/json.hpp>
 
@@ -9,6 +11,7 @@
 #include "chainshift/canonical.h"
 #include "chainshift/io.h"
 #include "commands.h"
+#include "rig_options.h"
 
 namespace chainshift::cli {
 
@@ -97,8 +100,10 @@ void run_inspect(const InspectOptions& o) {
   std::vector<int> depth(s.joint_count(), 0);
   for (int i = 0; i < s.joint_count(); ++i) {
     if (s.parents[i] >= 0) depth[i] = depth[s.parents[i]] + 1;
-    std::printf("  %*s%s%s%s\n", 2 * depth[i], "", s.names[i].c_str(), s.end_site[i] ? " (End Site)" : "",
-                (s.has_meshes && !s.deforms[i] && !s.end_site[i]) ? " (deforms nothing)" : "");
+    constexpr int kMaxIndent = 32;  // deeper joints print their depth: the output stays proportional to the joint count
+    const std::string deep = depth[i] > kMaxIndent ? "[depth " + std::to_string(depth[i]) + "] " : "";
+    std::printf("  %*s%s%s%s%s\n", 2 * std::min(depth[i], kMaxIndent), "", deep.c_str(), s.names[i].c_str(),
+                s.end_site[i] ? " (End Site)" : "", (s.has_meshes && !s.deforms[i] && !s.end_site[i]) ? " (deforms nothing)" : "");
   }
   std::printf("clips: %zu\n", clips.size());
   for (const Clip* c : clips)
@@ -121,6 +126,7 @@ void run_inspect(const InspectOptions& o) {
 void register_inspect(CLI::App& app) {
   auto opts = std::make_shared<InspectOptions>();
   CLI::App* sub = app.add_subcommand("inspect", "Show a character's skeleton, clips and chains");
+  add_input_options(sub);
   sub->add_option("file", opts->file, "glTF (.gltf/.glb) or BVH file")->required();
   sub->add_option("--clip", opts->clip, "Show only this clip");
   sub->add_flag("--json", opts->json, "Print one JSON object");

@@ -51,6 +51,7 @@ void run_match(const MatchArgs& a) {
 void register_match(CLI::App& app) {
   auto a = std::make_shared<MatchArgs>();
   CLI::App* sub = app.add_subcommand("match", "Match the chains of a source and a target character");
+  add_input_options(sub);
   sub->add_option("source", a->source, "Source character or clip file")->required();
   sub->add_option("target", a->target, "Target character file")->required();
   sub->add_option("-o,--output", a->output, "Write the mapping JSON here");

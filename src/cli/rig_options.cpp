@@ -4,6 +4,12 @@
 
 namespace chainshift::cli {
 
+void add_input_options(CLI::App* app) {
+  app->add_flag_callback(
+      "--allow-outside-uris", [] { io::default_load_options().allow_outside_uris = true; },
+      "Let a glTF's buffer and image URIs name files outside the model's folder (off: such a URI is an error)");
+}
+
 void RigArgs::add_to(CLI::App* app, const std::string& suffix, const std::string& who) {
   app->add_option("--armature" + suffix, armature_file, "Armature JSON file editing the " + who + "'s chains");
   app->add_option("--controls-from" + suffix, controls_from,

@@ -12,6 +12,10 @@
 
 namespace chainshift::cli {
 
+// Adds --allow-outside-uris (glTF buffer and image URIs may point outside the model's folder), which
+// sets io::default_load_options() for every file the command reads.
+void add_input_options(CLI::App* app);
+
 struct RigArgs {
   std::string armature_file;
   std::string controls_from;
