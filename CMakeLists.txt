@@ -64,7 +64,8 @@ if(CHAINSHIFT_BUILD_TESTS)
   add_executable(io_tests ${IO_TESTS})
   target_link_libraries(io_tests PRIVATE chainshift_io GTest::gtest_main chainshift_warnings)
   target_compile_definitions(io_tests PRIVATE CHAINSHIFT_TEST_DATA_DIR="${CHAINSHIFT_TEST_DATA_DIR}"
-    CHAINSHIFT_TOOLS_DIR="${CMAKE_CURRENT_SOURCE_DIR}/tests/tools")
+    CHAINSHIFT_TOOLS_DIR="${CMAKE_CURRENT_SOURCE_DIR}/tests/tools" CHAINSHIFT_EXE="$<TARGET_FILE:chainshift>")
+  add_dependencies(io_tests chainshift)  # the hostile-input tests run the command too
   gtest_discover_tests(io_tests DISCOVERY_TIMEOUT 60)
 
   file(GLOB CLI_TESTS CONFIGURE_DEPENDS tests/cli/*.cpp)
@@ -88,3 +89,4 @@ include(cmake/bench.cmake)
 
 add_executable(weights_study bench/weights_study.cpp)
 target_link_libraries(weights_study PRIVATE chainshift_io nlohmann_json::nlohmann_json chainshift_warnings)
+
