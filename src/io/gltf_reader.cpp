@@ -221,10 +221,12 @@ void check_uri_confined(const std::string& file, const std::string& where, const
   if (has_uri_scheme(uri)) fail(file, where + ": " + shown + " has a scheme other than data: (only files in the model's folder are read)");
   const std::string decoded = percent_decode(uri);
   if (decoded.find('\0') != std::string::npos) fail(file, where + ": " + shown + " holds a NUL byte");
+  // tinygltf joins every URI to the folder, so an absolute path is an error even when outside
+  // files are allowed (it would name a file in the folder, not the one it says).
+  if (std::filesystem::path(decoded).is_absolute() || decoded[0] == '\\')
+    fail(file, where + ": " + shown + " is an absolute path, outside the model's folder (URIs are relative to it)");
   if (options.allow_outside_uris) return;
   const std::string allow = " (LoadOptions::allow_outside_uris, --allow-outside-uris, allows it)";
-  if (std::filesystem::path(decoded).is_absolute() || decoded[0] == '\\')
-    fail(file, where + ": " + shown + " is an absolute path, outside the model's folder" + allow);
   if (!resolves_inside(folder, folder / decoded))
     fail(file, where + ": " + shown + " resolves outside the model's folder '" + folder.string() + "'" + allow);
 }
@@ -364,6 +366,9 @@ void check_document(const std::string& file, const tinygltf::Model& m, const Loa
     if (a.count == 0) fail(file, where + ": count is 0 (an accessor holds at least one element)");
     if (a.count > (size_t{1} << 28)) fail(file, where + ": count " + str(a.count) + " is implausibly large");
     const size_t element = static_cast<size_t>(csize) * components;
+    if (a.bufferView < 0 && a.count * element > limits.max_buffer_bytes)  // all zeros, but read as floats all the same
+      fail_limit(file, where + ": without a bufferView, its size in bytes", a.count * element, limits.max_buffer_bytes,
+                 "max_buffer_bytes");
     if (a.bufferView >= 0) {
       const tinygltf::BufferView& v = m.bufferViews[a.bufferView];
       const size_t stride = v.byteStride ? v.byteStride : element;

@@ -88,15 +88,29 @@ TEST(HostileConfinement, BufferAndImageUrisOutsideTheModelsFolderAreRefused) {
     }
 }
 
-TEST(HostileConfinement, OtherSchemesAreRefusedEvenWhenOutsideUrisAreAllowed) {
+TEST(HostileConfinement, OtherSchemesAndAbsolutePathsAreRefusedEvenWhenOutsideUrisAreAllowed) {
   TempDir dir;
   io::LoadOptions allow;
   allow.allow_outside_uris = true;
-  for (const std::string uri : {"file:///etc/passwd", "http://example.com/CesiumMan_data.bin", "ftp:x.bin"}) {
+  for (const std::string uri : {"file:///etc/passwd", "http://example.com/CesiumMan_data.bin", "ftp:x.bin", "/etc/passwd",
+                                "%2Fetc%2Fpasswd"}) {
     const std::string file = cesium_copy(dir.path / "m", [&](json& d) { d["buffers"][0]["uri"] = uri; });
     for (const io::LoadOptions& options : {io::LoadOptions{}, allow})
-      expect_refused("scheme " + uri, file, [&] { return io::read_gltf(file, options); }, {"uri '" + uri + "'", "scheme"}, 100.0);
+      expect_refused("scheme or absolute " + uri, file, [&] { return io::read_gltf(file, options); },
+                     {"uri '" + uri + "'", uri[0] == '/' || uri[0] == '%' ? "absolute" : "scheme"}, 100.0);
   }
+}
+
+TEST(HostileLimits, AnAccessorWithoutBytesCannotClaimMoreThanABuffer) {
+  // No bufferView means zeros, which the reader still expands to floats: bounded like a buffer.
+  TempDir dir;
+  const std::string file = cesium_copy(dir.path / "m", [](json& d) {
+    json& output = d["accessors"][d["animations"][0]["samplers"][0]["output"].get<int>()];  // VEC3 or VEC4
+    output.erase("bufferView");
+    output["count"] = 200'000'000;  // 2.4 GB or more as floats
+  });
+  expect_refused("accessor of 200 M zeros", file, [&] { return io::read_gltf(file); },
+                 {"without a bufferView", "LoadLimits::max_buffer_bytes"}, 100.0);
 }
 
 TEST(HostileConfinement, PathsAreComparedByComponentsNotStringPrefixes) {
