@@ -12,6 +12,7 @@ endif()
 option(CHAINSHIFT_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(CHAINSHIFT_WERROR "Treat warnings as errors" ON)
 option(CHAINSHIFT_BUILD_TESTS "Build the tests" ON)
+option(CHAINSHIFT_FUZZ "Build the libFuzzer harnesses of tests/fuzz (clang only; see tests/fuzz/run.sh)" OFF)
 
 find_package(glm REQUIRED)
 find_package(nlohmann_json REQUIRED)
@@ -90,3 +91,7 @@ include(cmake/bench.cmake)
 add_executable(weights_study bench/weights_study.cpp)
 target_link_libraries(weights_study PRIVATE chainshift_io nlohmann_json::nlohmann_json chainshift_warnings)
 
+# libFuzzer harnesses (tests/fuzz/run.sh configures a clang build with this on).
+if(CHAINSHIFT_FUZZ)
+  add_subdirectory(tests/fuzz)
+endif()
