@@ -432,12 +432,6 @@ class BvhParser {
     const Token time_tok = keyed_value("Time:", "Frame Time:");
     const double frame_time = parse_number(time_tok, "Frame Time");
     if (!(frame_time > 0.0)) fail(time_tok.line, "Frame Time " + std::string(time_tok.text) + " is not positive");
-    const auto check_duration = [&](long long frames) {
-      if (static_cast<double>(frames) * frame_time > limits_.max_duration_s)
-        fail(time_tok.line, std::to_string(frames) + " frames of " + std::string(time_tok.text) + " s last " +
-                                std::to_string(static_cast<double>(frames) * frame_time) + " s, over the limit of " +
-                                std::to_string(limits_.max_duration_s) + " s (LoadLimits::max_duration_s)");
-    };
 
     // One output channel per animated joint property.
     Clip clip;
@@ -480,7 +474,10 @@ class BvhParser {
 
     // Without channels there are no rows to count; the declared count is all there is.
     const long long frames = width == 0 ? declared : present;
-    check_duration(frames);
+    if (static_cast<double>(frames) * frame_time > limits_.max_duration_s)
+      fail(time_tok.line, std::to_string(frames) + " frames of " + std::string(time_tok.text) + " s last " +
+                              std::to_string(static_cast<double>(frames) * frame_time) + " s, over the limit of " +
+                              std::to_string(limits_.max_duration_s) + " s (LoadLimits::max_duration_s)");
     if (width > 0 && present != declared)
       notes_.push_back(path_ + ": 'Frames: " + std::to_string(declared) + "' but " + std::to_string(present) +
                        " complete motion rows are present; using " + std::to_string(present));

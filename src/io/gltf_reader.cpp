@@ -94,6 +94,8 @@ class StringLengthScan {
     pos_ += n;
     size_t i = 0;
     if (in_string_ && escape_ && n > 0) escape_ = false, i = 1;
+    const char* quote = nullptr;  // the next quote at or after i, kept while i has not passed it (linear time)
+    bool searched = false;        // quote == nullptr after a search: no quote in the rest of the block
     while (i < n) {
       if (!in_string_) {
         const void* q = std::memchr(p + i, '"', n - i);
@@ -103,7 +105,10 @@ class StringLengthScan {
         start_ = base + i;
         continue;
       }
-      const auto* quote = static_cast<const char*>(std::memchr(p + i, '"', n - i));
+      if (!searched || (quote && quote < p + i)) {
+        quote = static_cast<const char*>(std::memchr(p + i, '"', n - i));
+        searched = true;
+      }
       const size_t limit = quote ? static_cast<size_t>(quote - p) : n;
       const auto* backslash = static_cast<const char*>(std::memchr(p + i, '\\', limit - i));
       if (backslash) {  // skip the escaped character, which may be the next block's first

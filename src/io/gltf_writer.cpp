@@ -303,8 +303,14 @@ Status write_gltf(const Character& target, std::span<const Clip> new_clips, cons
       if (!image_files.failed.empty())
         return Error(out_path + ": writing the image file '" + image_files.failed + "' failed (disk full?)");
       bool complete = written;
-      for (const auto& b : m.buffers) complete = complete && fs::file_size(temp / b.uri, ec) == b.data.size() && !ec;
-      const std::string text = complete ? read_file_limited(main_file.string(), UINT64_MAX) : std::string();
+      for (const auto& b : m.buffers)
+        complete = complete && (b.data.empty() || (fs::file_size(temp / b.uri, ec) == b.data.size() && !ec));
+      std::string text;
+      try {
+        if (complete) text = read_file_limited(main_file.string(), UINT64_MAX);
+      } catch (const Error&) {
+        complete = false;  // reported below, under the output's name
+      }
       if (!complete || text.empty() || text.back() != '\n' || !nlohmann::json::accept(text))
         return Error(out_path + ": writing the glTF document failed (disk full?)");
     }

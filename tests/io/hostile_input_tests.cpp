@@ -246,6 +246,15 @@ TEST(HostileLimits, DataUrisAreMeasuredBeforeDecoding) {
   expect_refused("data URI over a lowered limit", file, [&] { return io::read_gltf(file, low); },
                  {"LoadLimits::max_data_uri_bytes", std::to_string(uri.size()), "100000"}, 100.0);
 
+  // The scan stays linear on escapes: a name of 4 M escaped characters (8 MB) loads.
+  const std::string escapes = cesium_copy(dir.path / "e", [](json& d) { d["nodes"][0]["name"] = std::string(4'000'000, '\\'); });
+  const auto start = std::chrono::steady_clock::now();
+  const Result<Character> escaped = io::read_gltf(escapes);
+  const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
+  EXPECT_TRUE(escaped.ok()) << escaped.error().what();
+  std::printf("[hostile] a JSON string of 4 M escapes: loaded in %.1f ms\n", ms);
+  EXPECT_LT(ms, 5000.0);
+
   // A 500 MB data URI (a sparse file: the scan refuses it by length, before any parse or decode).
   const std::string huge = dir.file("huge.gltf");
   {
