@@ -90,7 +90,11 @@ TEST(HostileCli, InspectIsQuickOnADeepBvhAndItsOutputStaysProportionalToTheJoint
   EXPECT_TRUE(refused.failed_cleanly()) << refused.describe();
   EXPECT_NE(refused.err.find(dir.file("deep.bvh") + ": line "), std::string::npos) << refused.describe();
   EXPECT_NE(refused.err.find("LoadLimits::max_depth"), std::string::npos) << refused.describe();
+#if defined(__SANITIZE_ADDRESS__)
+  EXPECT_LT(ms, 30000.0);  // ASan and UBSan
+#else
   EXPECT_LT(ms, 3000.0);
+#endif
 
   // 1000 levels (the deepest allowed): indentation is capped, deeper lines say their depth.
   write_all(dir.file("deep1000.bvh"), deep_bvh(1000));

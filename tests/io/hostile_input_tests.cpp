@@ -33,8 +33,15 @@ using testing::read_all;
 using testing::TempDir;
 using testing::write_all;
 
+// Time bounds are for a normal build; ASan and UBSan (CI's second run) slow the readers down 10x or more.
+#if defined(__SANITIZE_ADDRESS__)
+constexpr double kTimeSlack = 10.0;
+#else
+constexpr double kTimeSlack = 1.0;
+#endif
+
 // Runs `load`, expects a refusal whose message starts with `file` and holds every word of `words`,
-// prints the time it took and checks it against `max_ms`.
+// prints the time it took and checks it against `max_ms` (x kTimeSlack).
 void expect_refused(const std::string& label, const std::string& file, const std::function<Result<Character>()>& load,
                     std::initializer_list<std::string> words, double max_ms) {
   SCOPED_TRACE(label);
@@ -46,7 +53,7 @@ void expect_refused(const std::string& label, const std::string& file, const std
   std::printf("[hostile] %-44s refused in %8.2f ms: %s\n", label.c_str(), ms, message.substr(0, 240).c_str());
   EXPECT_EQ(message.rfind(file, 0), 0u) << "the message does not start with the file: " << message;
   for (const std::string& w : words) EXPECT_NE(message.find(w), std::string::npos) << "'" << w << "' not in: " << message;
-  EXPECT_LT(ms, max_ms) << label;
+  EXPECT_LT(ms, max_ms * kTimeSlack) << label;
 }
 
 // Peak resident memory of this process, in MiB.
@@ -253,7 +260,7 @@ TEST(HostileLimits, DataUrisAreMeasuredBeforeDecoding) {
   const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
   EXPECT_TRUE(escaped.ok()) << escaped.error().what();
   std::printf("[hostile] a JSON string of 4 M escapes: loaded in %.1f ms\n", ms);
-  EXPECT_LT(ms, 5000.0);
+  EXPECT_LT(ms, 5000.0 * kTimeSlack);
 
   // A 500 MB data URI (a sparse file: the scan refuses it by length, before any parse or decode).
   const std::string huge = dir.file("huge.gltf");
