@@ -33,7 +33,9 @@ using testing::read_all;
 using testing::TempDir;
 using testing::write_all;
 
-// Time bounds are for a normal build; ASan and UBSan (CI's second run) slow the readers down 10x or more.
+// Time bounds are for a normal build on a loaded 2-core VM (the refusals themselves take 0.05-30 ms
+// there; the bounds leave 10-1000x for other jobs on the machine); ASan and UBSan (CI's second
+// run) slow the readers down 10x or more.
 #if defined(__SANITIZE_ADDRESS__)
 constexpr double kTimeSlack = 10.0;
 #else
@@ -90,7 +92,7 @@ TEST(HostileConfinement, BufferAndImageUrisOutsideTheModelsFolderAreRefused) {
       const fs::path folder = dir.path / ("model" + std::to_string(k++));
       const std::string file = cesium_copy(folder, [&](json& d) { d[element][0]["uri"] = uri; });
       expect_refused(std::string(element) + " uri " + uri, file, [&] { return io::read_gltf(file); },
-                     {"uri '" + uri + "'", std::string(element) == "buffers" ? "buffer 0" : "image 0", "outside"}, 100.0);
+                     {"uri '" + uri + "'", std::string(element) == "buffers" ? "buffer 0" : "image 0", "outside"}, 500.0);
       EXPECT_FALSE(io::load_character(file).ok());
     }
 }
@@ -104,7 +106,7 @@ TEST(HostileConfinement, OtherSchemesAndAbsolutePathsAreRefusedEvenWhenOutsideUr
     const std::string file = cesium_copy(dir.path / "m", [&](json& d) { d["buffers"][0]["uri"] = uri; });
     for (const io::LoadOptions& options : {io::LoadOptions{}, allow})
       expect_refused("scheme or absolute " + uri, file, [&] { return io::read_gltf(file, options); },
-                     {"uri '" + uri + "'", uri[0] == '/' || uri[0] == '%' ? "absolute" : "scheme"}, 100.0);
+                     {"uri '" + uri + "'", uri[0] == '/' || uri[0] == '%' ? "absolute" : "scheme"}, 500.0);
   }
 }
 
@@ -117,7 +119,7 @@ TEST(HostileLimits, AnAccessorWithoutBytesCannotClaimMoreThanABuffer) {
     output["count"] = 200'000'000;  // 2.4 GB or more as floats
   });
   expect_refused("accessor of 200 M zeros", file, [&] { return io::read_gltf(file); },
-                 {"without a bufferView", "LoadLimits::max_buffer_bytes"}, 100.0);
+                 {"without a bufferView", "LoadLimits::max_buffer_bytes"}, 500.0);
 }
 
 TEST(HostileConfinement, PathsAreComparedByComponentsNotStringPrefixes) {
@@ -125,7 +127,7 @@ TEST(HostileConfinement, PathsAreComparedByComponentsNotStringPrefixes) {
   TempDir dir;
   cesium_copy(dir.path / "model_evil");
   const std::string file = cesium_copy(dir.path / "model", [](json& d) { d["buffers"][0]["uri"] = "../model_evil/CesiumMan_data.bin"; });
-  expect_refused("sibling folder sharing a prefix", file, [&] { return io::read_gltf(file); }, {"model_evil", "outside"}, 100.0);
+  expect_refused("sibling folder sharing a prefix", file, [&] { return io::read_gltf(file); }, {"model_evil", "outside"}, 500.0);
   // And the folder itself written with `..` inside the model's path still resolves inside.
   const std::string inside = cesium_copy(dir.path / "model2", [](json& d) { d["buffers"][0]["uri"] = "sub/../CesiumMan_data.bin"; });
   fs::create_directories(dir.path / "model2" / "sub");
@@ -139,7 +141,7 @@ TEST(HostileConfinement, ASymlinkInsideTheFolderPointingOutsideIsRefused) {
   fs::copy_file(data_path("cesiumman/CesiumMan_data.bin"), dir.path / "outside.bin");
   const std::string file = cesium_copy(dir.path / "m", [](json& d) { d["buffers"][0]["uri"] = "link.bin"; });
   fs::create_symlink(dir.path / "outside.bin", dir.path / "m" / "link.bin");
-  expect_refused("symlink to a file outside", file, [&] { return io::read_gltf(file); }, {"uri 'link.bin'", "outside"}, 100.0);
+  expect_refused("symlink to a file outside", file, [&] { return io::read_gltf(file); }, {"uri 'link.bin'", "outside"}, 500.0);
   // A symlink that stays inside is fine.
   fs::remove(dir.path / "m" / "link.bin");
   fs::create_symlink(dir.path / "m" / "CesiumMan_data.bin", dir.path / "m" / "link.bin");
@@ -251,7 +253,7 @@ TEST(HostileLimits, DataUrisAreMeasuredBeforeDecoding) {
   io::LoadOptions low;
   low.limits.max_data_uri_bytes = 100'000;  // the URI has 336 924 bytes
   expect_refused("data URI over a lowered limit", file, [&] { return io::read_gltf(file, low); },
-                 {"LoadLimits::max_data_uri_bytes", std::to_string(uri.size()), "100000"}, 100.0);
+                 {"LoadLimits::max_data_uri_bytes", std::to_string(uri.size()), "100000"}, 500.0);
 
   // The scan stays linear on escapes: a name of 4 M escaped characters (8 MB) loads.
   const std::string escapes = cesium_copy(dir.path / "e", [](json& d) { d["nodes"][0]["name"] = std::string(4'000'000, '\\'); });
@@ -291,7 +293,7 @@ TEST(HostileLimits, ABvhNested100000LevelsIsRefusedQuickly) {
   const std::string file = dir.file("deep.bvh");
   write_all(file, deep_bvh(100'000));
   expect_refused("BVH 100,000 levels (max_depth 1000)", file, [&] { return io::read_bvh(file); },
-                 {"line ", "LoadLimits::max_depth", "1000"}, 200.0);
+                 {"line ", "LoadLimits::max_depth", "1000"}, 1000.0);
   // Within a raised limit it loads: the parser keeps an explicit stack, no recursion.
   io::LoadOptions deep;
   deep.limits.max_depth = 200'000;
@@ -350,7 +352,7 @@ void expect_each_limit_refused(const std::string& file, bool bvh) {
     io::LoadOptions o;
     c.set(o.limits);
     expect_refused(fs::path(file).extension().string() + " " + limit, file, [&] { return io::load_character(file, o); },
-                   {"LoadLimits::" + limit}, 100.0);
+                   {"LoadLimits::" + limit}, 500.0);
   }
 }
 
