@@ -12,6 +12,7 @@ endif()
 option(CHAINSHIFT_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(CHAINSHIFT_WERROR "Treat warnings as errors" ON)
 option(CHAINSHIFT_BUILD_TESTS "Build the tests" ON)
+option(CHAINSHIFT_FUZZ "Build the libFuzzer harnesses of tests/fuzz (clang only; see tests/fuzz/run.sh)" OFF)
 
 find_package(glm REQUIRED)
 find_package(nlohmann_json REQUIRED)
@@ -64,7 +65,8 @@ if(CHAINSHIFT_BUILD_TESTS)
   add_executable(io_tests ${IO_TESTS})
   target_link_libraries(io_tests PRIVATE chainshift_io GTest::gtest_main chainshift_warnings)
   target_compile_definitions(io_tests PRIVATE CHAINSHIFT_TEST_DATA_DIR="${CHAINSHIFT_TEST_DATA_DIR}"
-    CHAINSHIFT_TOOLS_DIR="${CMAKE_CURRENT_SOURCE_DIR}/tests/tools")
+    CHAINSHIFT_TOOLS_DIR="${CMAKE_CURRENT_SOURCE_DIR}/tests/tools" CHAINSHIFT_EXE="$<TARGET_FILE:chainshift>")
+  add_dependencies(io_tests chainshift)  # the hostile-input tests run the command too
   gtest_discover_tests(io_tests DISCOVERY_TIMEOUT 60)
 
   file(GLOB CLI_TESTS CONFIGURE_DEPENDS tests/cli/*.cpp)
@@ -88,3 +90,8 @@ include(cmake/bench.cmake)
 
 add_executable(weights_study bench/weights_study.cpp)
 target_link_libraries(weights_study PRIVATE chainshift_io nlohmann_json::nlohmann_json chainshift_warnings)
+
+# libFuzzer harnesses (tests/fuzz/run.sh configures a clang build with this on).
+if(CHAINSHIFT_FUZZ)
+  add_subdirectory(tests/fuzz)
+endif()
