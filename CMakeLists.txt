@@ -12,6 +12,19 @@ endif()
 option(CHAINSHIFT_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(CHAINSHIFT_WERROR "Treat warnings as errors" ON)
 option(CHAINSHIFT_BUILD_TESTS "Build the tests" ON)
+option(CHAINSHIFT_BUILD_BENCH "Build the benchmarks and studies in bench/" ON)
+option(CHAINSHIFT_CCACHE "Compile through ccache when it is installed" ON)
+
+# ccache (Debian package ccache, installed by scripts/setup.sh): the scripts keep its cache in a
+# folder that outlives the clone (CCACHE_DIR, see scripts/build.sh).
+if(CHAINSHIFT_CCACHE AND NOT CMAKE_CXX_COMPILER_LAUNCHER)
+  find_program(CHAINSHIFT_CCACHE_PROGRAM ccache)
+  if(CHAINSHIFT_CCACHE_PROGRAM)
+    set(CMAKE_CXX_COMPILER_LAUNCHER ${CHAINSHIFT_CCACHE_PROGRAM})
+  else()
+    message(STATUS "chainshift: ccache not found (package ccache): compiling without a cache")
+  endif()
+endif()
 
 find_package(glm REQUIRED)
 find_package(nlohmann_json REQUIRED)
@@ -76,15 +89,15 @@ if(CHAINSHIFT_BUILD_TESTS)
   gtest_discover_tests(cli_tests DISCOVERY_TIMEOUT 60)
 endif()
 
-# Studies and benchmarks: small programs that print their figures.
-add_executable(pairing_study bench/pairing_study.cpp)
-target_link_libraries(pairing_study PRIVATE chainshift_io nlohmann_json::nlohmann_json chainshift_warnings)
-
 # The Vulkan compute backend.
 include(cmake/gpu.cmake)
 
-# Throughput benchmarks.
-include(cmake/bench.cmake)
-
-add_executable(weights_study bench/weights_study.cpp)
-target_link_libraries(weights_study PRIVATE chainshift_io nlohmann_json::nlohmann_json chainshift_warnings)
+if(CHAINSHIFT_BUILD_BENCH)
+  # Studies and benchmarks: small programs that print their figures.
+  add_executable(pairing_study bench/pairing_study.cpp)
+  target_link_libraries(pairing_study PRIVATE chainshift_io nlohmann_json::nlohmann_json chainshift_warnings)
+  add_executable(weights_study bench/weights_study.cpp)
+  target_link_libraries(weights_study PRIVATE chainshift_io nlohmann_json::nlohmann_json chainshift_warnings)
+  # Throughput benchmarks.
+  include(cmake/bench.cmake)
+endif()

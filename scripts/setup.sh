@@ -4,7 +4,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 
 packages=(cmake g++ make libglm-dev libtinygltf-dev nlohmann-json3-dev libcli11-dev googletest libgtest-dev
-          libbenchmark-dev libvulkan-dev mesa-vulkan-drivers glslang-tools vulkan-validationlayers time)
+          libbenchmark-dev libvulkan-dev mesa-vulkan-drivers glslang-tools vulkan-validationlayers time ccache)
 missing=()
 for p in "${packages[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
@@ -16,6 +16,7 @@ if [ ${#missing[@]} -gt 0 ]; then
   export DEBIAN_FRONTEND=noninteractive
   $SUDO apt-get update -qq
   $SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}" >/dev/null
+  echo "setup: installed"
+else
+  echo "setup: every package is installed"
 fi
-# The Khronos glTF validator, for the tests that check written files.
-bash tests/tools/setup.sh

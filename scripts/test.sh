@@ -3,8 +3,12 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 dir=${BUILD_DIR:-build}
+echo "setup: checking the Debian packages chainshift needs (installs only what is missing)"
 bash scripts/setup.sh
+echo "setup: the Khronos glTF validator, for the tests that check written files (tests/tools)"
+bash tests/tools/setup.sh
 bash scripts/build.sh "$dir" "$@"
 export XDG_RUNTIME_DIR=${XDG_RUNTIME_DIR:-/tmp/chainshift-xdg}
 mkdir -p "$XDG_RUNTIME_DIR"
+echo "test: ctest --test-dir $dir -j$(nproc)"
 ctest --test-dir "$dir" --output-on-failure -j"$(nproc)"
