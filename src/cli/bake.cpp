@@ -3,8 +3,10 @@
 //                 [rig options]
 //
 // Batch retargeting: every clip of every source onto every target, one job per (source, target)
-// pair, jobs on worker threads. A failing job is reported and the others go on; the exit code is 0
-// only when every job of this shard succeeded.
+// pair, jobs on worker threads. Jobs are numbered from 0 (k = source_index * targets +
+// target_index), in --shard, the progress lines and the report alike. A failing job is reported
+// and the others go on; the exit code is 0 only when every job of this shard succeeded. No job
+// writes over an input of the run (a job that would fails).
 #include <unistd.h>
 
 #include <algorithm>
@@ -27,6 +29,7 @@
 #include "chainshift/io.h"
 #include "chainshift/retarget.h"
 #include "commands.h"
+#include "common.h"
 #include "device.h"
 #include "rig_options.h"
 
@@ -43,11 +46,6 @@ struct BakeArgs {
   float fps = -1.0f;  // < 0: not given
   RigArgs source_rig, target_rig;
 };
-
-std::string lower(std::string s) {
-  std::transform(s.begin(), s.end(), s.begin(), [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
-  return s;
-}
 
 bool has_character_extension(const fs::path& p) {
   const std::string ext = lower(p.extension().string());
@@ -94,13 +92,13 @@ Shard parse_shard(const std::string& text) {
   const size_t slash = text.find('/');
   auto number = [&](const std::string& part) {
     if (part.empty() || part.size() > 9 || !std::all_of(part.begin(), part.end(), [](unsigned char c) { return std::isdigit(c); }))
-      throw Error("--shard: '" + text + "' is not I/N (0 <= I < N)");
+      throw UsageError("--shard: '" + text + "' is not I/N (0 <= I < N)");
     return std::stoi(part);
   };
-  if (slash == std::string::npos) throw Error("--shard: '" + text + "' is not I/N (0 <= I < N)");
+  if (slash == std::string::npos) throw UsageError("--shard: '" + text + "' is not I/N (0 <= I < N)");
   s.index = number(text.substr(0, slash));
   s.count = number(text.substr(slash + 1));
-  if (s.count < 1 || s.index >= s.count) throw Error("--shard: '" + text + "' is not I/N (0 <= I < N)");
+  if (s.count < 1 || s.index >= s.count) throw UsageError("--shard: '" + text + "' is not I/N (0 <= I < N)");
   return s;
 }
 
@@ -115,7 +113,7 @@ struct JobResult {
   std::string error;
   std::vector<std::string> outputs;
   struct ClipInfo {
-    std::string name, output;
+    std::string name, source_clip, output;  // name: in the output; source_clip: in the source
     int frames = 0;
   };
   std::vector<ClipInfo> clips;
@@ -160,6 +158,7 @@ class TargetCache {
 struct BakeContext {
   const BakeArgs& args;
   RetargetSettings settings;
+  RunInputs inputs;  // every file of every job, which no job may write over
   TargetCache targets;
   int clip_threads = 0;
   std::mutex gltf_write;  // .gltf outputs of one target share image file names in DIR
@@ -198,7 +197,9 @@ void write_job(BakeContext& ctx, const Job& job, const PreparedJob& p, JobResult
   const Character& target = *p.target;
   const bool bvh = a.format == "bvh";
   std::vector<Clip> baked;
-  std::set<std::string> used_names;
+  std::set<std::string> used_names;  // bvh: file names; glTF: clip names in the output
+  if (!bvh)
+    for (const Clip& c : target.clips) used_names.insert(c.name);
   try {
     for (size_t c = 0; c < p.results.size(); ++c) {
       const std::string& clip_name = p.clips[c].name;
@@ -206,16 +207,20 @@ void write_job(BakeContext& ctx, const Job& job, const PreparedJob& p, JobResult
         std::string name = file_safe(clip_name);
         for (int k = 2; !used_names.insert(name).second; ++k) name = file_safe(clip_name) + "_" + std::to_string(k);
         const std::string out = job.output_stem + "__" + name + ".bvh";
+        ctx.inputs.check_output(out, "job " + std::to_string(job.index) + ": output");
         io::write_bvh(target.skeleton, p.results[c], out).take();
         r.outputs.push_back(out);
-        r.clips.push_back({clip_name, out, p.clips[c].frames.frames});
+        r.clips.push_back({clip_name, clip_name, out, p.clips[c].frames.frames});
       } else {
-        baked.push_back(clip_from_dense(target.skeleton, clip_name, p.results[c]));
-        r.clips.push_back({clip_name, "", p.clips[c].frames.frames});
+        const std::string name = unique_clip_name(clip_name, used_names);
+        baked.push_back(clip_from_dense(target.skeleton, name, p.results[c]));
+        r.clips.push_back({name, clip_name, "", p.clips[c].frames.frames});
       }
     }
     if (!bvh) {
       const std::string out = job.output_stem + "." + a.format;
+      for (const std::string& file : gltf_output_files(out, job.target))
+        ctx.inputs.check_output(file, "job " + std::to_string(job.index) + ": output");
       std::unique_lock lock(ctx.gltf_write, std::defer_lock);
       if (a.format == "gltf") lock.lock();
       io::write_gltf(target, baked, out).take();
@@ -239,13 +244,14 @@ class Progress {
   void done(const Job& job, const JobResult& r) {
     std::lock_guard lock(mutex_);
     ++finished_;
-    const std::string what = "[" + std::to_string(finished_) + "/" + std::to_string(total_) + "] " +
-                             fs::path(job.source).filename().string() + " -> " + fs::path(job.target).filename().string();
+    const std::string what = "job " + std::to_string(job.index) + " (" + std::to_string(finished_) + " of " +
+                             std::to_string(total_) + " done) " + fs::path(job.source).filename().string() + " -> " +
+                             fs::path(job.target).filename().string();
     if (tty_) {
       std::printf("\r\033[K");
       if (!r.ok) {
         std::fflush(stdout);
-        std::fprintf(stderr, "%s: failed: %s\n", what.c_str(), r.error.c_str());
+        std::fprintf(stderr, "chainshift: job %d failed: %s\n", job.index, r.error.c_str());
       }
       std::printf("%s", what.c_str());
     } else if (r.ok) {
@@ -274,23 +280,31 @@ class Progress {
 void run_bake(const BakeArgs& a) {
   const auto start = std::chrono::steady_clock::now();
   const Shard shard = parse_shard(a.shard);
-  if (a.format != "glb" && a.format != "gltf" && a.format != "bvh")
-    throw Error("--format: '" + a.format + "' is not one of glb, gltf, bvh");
-  BakeContext ctx{a, a.settings.empty() ? RetargetSettings{} : io::read_settings(a.settings).take(), {}, 0, {}};
+  BakeContext ctx{a, a.settings.empty() ? RetargetSettings{} : io::read_settings(a.settings).take(), {}, {}, 0, {}};
   if (a.fps >= 0.0f) ctx.settings.fps = a.fps;
 
   const std::vector<std::string> sources = expand(a.sources, "source");
   const std::vector<std::string> targets = expand(a.targets, "target");
+  for (const std::string& s : sources) ctx.inputs.add(s, "source");
+  for (const std::string& t : targets) ctx.inputs.add(t, "target");
+  ctx.inputs.add(a.settings, "--settings");
+  a.source_rig.add_inputs(ctx.inputs, "-source");
+  a.target_rig.add_inputs(ctx.inputs, "-target");
   {
     std::error_code ec;
+    const fs::file_status status = fs::status(a.out_dir, ec);
+    if (fs::exists(status) && !fs::is_directory(status))
+      throw Error("--out " + a.out_dir + ": is a file, not a folder (give a folder for the outputs)");
     fs::create_directories(a.out_dir, ec);
-    if (!fs::is_directory(a.out_dir, ec)) throw Error(a.out_dir + ": cannot create the output folder");
+    if (ec || !fs::is_directory(a.out_dir))
+      throw Error("--out " + a.out_dir + ": cannot create the output folder" + (ec ? ": " + ec.message() : ""));
   }
   if (!a.report.empty()) {
     const fs::path report(a.report);
     const fs::path folder = report.has_parent_path() ? report.parent_path() : fs::path(".");
     std::error_code ec;
     if (!fs::is_directory(folder, ec)) throw Error(a.report + ": report folder '" + folder.string() + "' does not exist");
+    ctx.inputs.check_output(a.report, "the report (--json)");
   }
 
   // Job k = source_index * targets + target_index, over all shards, so every shard numbers alike.
@@ -441,7 +455,8 @@ void run_bake(const BakeArgs& a) {
       job["output"] = r.outputs.empty() ? nlohmann::json(nullptr) : nlohmann::json(r.outputs.front());
       if (r.outputs.size() > 1) job["outputs"] = r.outputs;
       job["clips"] = nlohmann::json::array();
-      for (const auto& c : r.clips) job["clips"].push_back({{"name", c.name}, {"frames", c.frames}, {"output", c.output}});
+      for (const auto& c : r.clips)
+        job["clips"].push_back({{"name", c.name}, {"source_clip", c.source_clip}, {"frames", c.frames}, {"output", c.output}});
       job["ok"] = r.ok;
       if (!r.ok) job["error"] = r.error;
       job["ms"] = r.ms;
@@ -473,21 +488,22 @@ void register_bake(CLI::App& app) {
       ->required();
   sub->add_option("--target", a->targets, "Target files or folders")->required();
   sub->add_option("--out", a->out_dir, "Output folder (created if missing)")->required();
-  sub->add_option("--jobs", a->jobs, "Worker threads (default: all cores)")->check(CLI::PositiveNumber);
+  sub->add_option("--jobs", a->jobs, "Worker threads (default: all cores)")->check(number_at_least(1.0, true));
   sub->add_option("--shard", a->shard,
                   "I/N: run only this shard of the jobs (0 <= I < N). Jobs are numbered k = source_index * "
                   "target_count + target_index, over the expanded lists in the order given; job k belongs to shard "
-                  "k % N");
+                  "k % N (k counts from 0, as in the progress lines and the report)");
   sub->add_option("--json", a->report,
                   "Write a JSON report here (atomically): {jobs:[{index, source, target, output, clips:[{name, "
-                  "frames}], ok, error, ms}], succeeded, failed, shard:{index, count}}");
+                  "source_clip, frames, output}], ok, error, ms}], succeeded, failed, shard:{index, count}}");
   sub->add_option("--settings", a->settings, "Settings JSON (as for retarget)");
   sub->add_option("--fps", a->fps, "Output rate (overrides the settings; 0: the source clip's own frame times)")
-      ->check(CLI::NonNegativeNumber);
-  sub->add_option("--format", a->format, "Output format: glb (default), gltf or bvh");
+      ->check(number_at_least(0.0, false));
+  sub->add_option("--format", a->format, "Output format: glb (default), gltf or bvh")->check(one_of({"glb", "gltf", "bvh"}));
   sub->add_option("--device", a->device,
                   "Where frames are evaluated: cpu, gpu (the Vulkan backend, any Vulkan device; none is an error; "
-                  "jobs go to the device in batches of 64) or auto (default: a hardware GPU when one exists, else the CPU)");
+                  "jobs go to the device in batches of 64) or auto (default: a hardware GPU when one exists, else the CPU)")
+      ->check(one_of({"cpu", "gpu", "auto"}));
   a->source_rig.add_to(sub, "-source", "source");
   a->target_rig.add_to(sub, "-target", "target");
   sub->callback([a] { run_bake(*a); });

@@ -9,6 +9,7 @@
 #include "chainshift/canonical.h"
 #include "chainshift/io.h"
 #include "commands.h"
+#include "common.h"
 
 namespace chainshift::cli {
 
@@ -27,9 +28,7 @@ void run_inspect(const InspectOptions& o) {
   const Skeleton& s = ch.skeleton;
   std::vector<const Clip*> clips;
   if (!o.clip.empty()) {
-    const int c = ch.find_clip(o.clip);
-    if (c < 0) throw Error(o.file + ": no clip named '" + o.clip + "'");
-    clips.push_back(&ch.clips[c]);
+    clips.push_back(&ch.clips[find_clip_or_fail(ch, o.file, o.clip)]);
   } else {
     for (const Clip& c : ch.clips) clips.push_back(&c);
   }

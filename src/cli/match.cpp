@@ -1,4 +1,4 @@
-// chainshift match SOURCE TARGET [-o mapping.json] [--json] [--weights ...] [--armature-source F] ...
+// chainshift match SOURCE TARGET [-o mapping.json] [--json] [--weights ...] [rig options, see rig_options.h]
 #include <cstdio>
 #include <iostream>
 
@@ -23,6 +23,12 @@ std::string joint_list(const Rig& rig, const Chain& c) {
 }
 
 void run_match(const MatchArgs& a) {
+  RunInputs inputs;
+  inputs.add(a.source, "the source");
+  inputs.add(a.target, "the target");
+  a.source_rig.add_inputs(inputs, "-source");
+  a.target_rig.add_inputs(inputs, "-target");
+  if (!a.output.empty()) inputs.check_output(a.output, "the mapping");
   const Character source = io::load_character(a.source).take();
   const Character target = io::load_character(a.target).take();
   std::shared_ptr<Character> sref, tref;
@@ -55,7 +61,7 @@ void register_match(CLI::App& app) {
   sub->add_option("target", a->target, "Target character file")->required();
   sub->add_option("-o,--output", a->output, "Write the mapping JSON here");
   sub->add_flag("--json", a->json, "Print the mapping JSON on stdout");
-  sub->add_option("--weights", a->weights, "root=..,end=..,dir=..,median=..,name=..,min=..");
+  sub->add_option("--weights", a->weights, "root=..,end=..,dir=..,median=..,name=..,min=..")->check(weights_value());
   a->source_rig.add_to(sub, "-source", "source");
   a->target_rig.add_to(sub, "-target", "target");
   sub->callback([a] { run_match(*a); });

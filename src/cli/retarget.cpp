@@ -2,12 +2,13 @@
 //                    [--fps N] [--threads N] [--device cpu|gpu|auto] [--weights ...] [--json] [rig options]
 //
 // Loads both characters, matches their chains (or reads a mapping file and uses it as is),
-// retargets the selected source clips onto the target (METHOD §4-§6) and writes the result: a
-// glTF keeps the target's own asset and gains one animation per retargeted clip, named after the
-// source clip; a BVH holds the target skeleton and one clip. Nothing is written unless every clip
-// succeeded, and the writers replace OUT atomically, so a failure leaves no output behind.
+// retargets the selected source clips onto the target and writes the result: a glTF keeps the
+// target's own asset and gains one animation per retargeted clip, named after the source clip
+// (with a suffix, ".1", ".2", ..., when the target already has a clip of that name); a BVH holds
+// the target skeleton and one clip. Nothing is written unless every clip succeeded, nothing that
+// is an input of the run is ever overwritten, and the writers replace OUT atomically, so a failure
+// leaves no output behind.
 #include <algorithm>
-#include <cctype>
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
@@ -20,6 +21,7 @@
 #include "chainshift/io.h"
 #include "chainshift/retarget.h"
 #include "commands.h"
+#include "common.h"
 #include "device.h"
 #include "rig_options.h"
 
@@ -39,15 +41,15 @@ struct RetargetArgs {
 enum class OutputKind { kGltf, kBvh };
 
 OutputKind output_kind(const std::string& path) {
-  std::string ext = std::filesystem::path(path).extension().string();
-  std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+  const std::string ext = lower(std::filesystem::path(path).extension().string());
   if (ext == ".glb" || ext == ".gltf") return OutputKind::kGltf;
   if (ext == ".bvh") return OutputKind::kBvh;
   throw Error(path + ": output must end in .glb, .gltf or .bvh");
 }
 
 struct ClipResult {
-  std::string name;
+  std::string name;         // in the output
+  std::string source_clip;  // in the source
   int frames = 0;
 };
 
@@ -60,6 +62,17 @@ void run_retarget(const RetargetArgs& a) {
     if (!std::filesystem::is_directory(folder, ec))
       throw Error(a.output + ": output folder '" + folder.string() + "' does not exist");
   }
+  RunInputs inputs;
+  inputs.add(a.source, "the source");
+  inputs.add(a.target, "the target");
+  inputs.add(a.mapping, "--mapping");
+  inputs.add(a.settings, "--settings");
+  a.source_rig.add_inputs(inputs, "-source");
+  a.target_rig.add_inputs(inputs, "-target");
+  const std::vector<std::string> output_files =
+      kind == OutputKind::kGltf ? gltf_output_files(a.output, a.target) : std::vector<std::string>{a.output};
+  for (const std::string& file : output_files) inputs.check_output(file, file == a.output ? "the output" : "the output's file");
+
   RetargetSettings settings = a.settings.empty() ? RetargetSettings{} : io::read_settings(a.settings).take();
   if (a.fps >= 0.0f) settings.fps = a.fps;
 
@@ -83,13 +96,7 @@ void run_retarget(const RetargetArgs& a) {
   if (a.all_clips) {
     for (const Clip& c : source.clips) clips.push_back(&c);
   } else {
-    const int c = source.find_clip(a.clip);
-    if (c < 0) {
-      std::string known;
-      for (const Clip& k : source.clips) known += (known.empty() ? "" : ", ") + ("'" + k.name + "'");
-      throw Error(a.source + ": no clip named '" + a.clip + "' (it has " + known + ")");
-    }
-    clips.push_back(&source.clips[c]);
+    clips.push_back(a.clip.empty() ? &source.clips[0] : &source.clips[find_clip_or_fail(source, a.source, a.clip)]);
   }
   if (kind == OutputKind::kBvh && clips.size() > 1)
     throw Error(a.output + ": a BVH file holds one clip, but " + std::to_string(clips.size()) +
@@ -131,16 +138,20 @@ void run_retarget(const RetargetArgs& a) {
   std::vector<Clip> baked;
   DenseClip bvh_frames;
   std::vector<ClipResult> results;
+  std::set<std::string> used_names;
+  for (const Clip& c : target.clips) used_names.insert(c.name);
   for (size_t c = 0; c < clips.size(); ++c) {
     const Clip* clip = clips[c];
+    std::string name = clip->name;
     if (kind == OutputKind::kGltf) {
-      if (target.find_clip(clip->name) >= 0)
-        note(a.target + " already has a clip named '" + clip->name + "': the output has two of that name");
-      baked.push_back(clip_from_dense(target.skeleton, clip->name, results_frames[c]));
+      name = unique_clip_name(clip->name, used_names);
+      if (name != clip->name)
+        note("the output already has a clip named '" + clip->name + "': the retargeted one is named '" + name + "'");
+      baked.push_back(clip_from_dense(target.skeleton, name, results_frames[c]));
     } else {
       bvh_frames = std::move(results_frames[c]);
     }
-    results.push_back({clip->name, prepared[c].frames.frames});
+    results.push_back({name, clip->name, prepared[c].frames.frames});
   }
   if (kind == OutputKind::kGltf)
     io::write_gltf(target, baked, a.output).take();
@@ -160,7 +171,8 @@ void run_retarget(const RetargetArgs& a) {
                               {"score", p.score},
                               {"confidence", p.confidence}});
     j["clips"] = nlohmann::json::array();
-    for (const ClipResult& r : results) j["clips"].push_back({{"name", r.name}, {"frames", r.frames}});
+    for (const ClipResult& r : results)
+      j["clips"].push_back({{"name", r.name}, {"source_clip", r.source_clip}, {"frames", r.frames}});
     j["retarget_ms"] = run_ms;  // every clip, on the device (one batch on the GPU)
     j["device"] = device->description();
     j["device_ms"] = device_ms;
@@ -177,7 +189,8 @@ void run_retarget(const RetargetArgs& a) {
                 p.source_chain >= 0 ? p.confidence : 0.0f);
   long long total_frames = 0;
   for (const ClipResult& r : results) {
-    std::printf("clip %-28s %6d frames\n", r.name.c_str(), r.frames);
+    std::printf("clip %-28s %6d frames%s\n", r.name.c_str(), r.frames,
+                r.name == r.source_clip ? "" : (" (source clip '" + r.source_clip + "')").c_str());
     total_frames += r.frames;
   }
   std::printf("retargeted %lld frames in %.1f ms on %s\n", total_frames, run_ms, device->description().c_str());
@@ -194,7 +207,8 @@ void register_retarget(CLI::App& app) {
   sub->add_option("target", a->target, "Target character file (.glb, .gltf, .bvh)")->required();
   sub->add_option("-o,--output", a->output,
                   "Output file: .glb/.gltf (the target's asset plus one animation per retargeted clip, named after "
-                  "the source clip) or .bvh (the target skeleton, one clip)")
+                  "the source clip, NAME.1, NAME.2, ... when the target has a clip of that name) or .bvh (the target "
+                  "skeleton, one clip); never one of the input files")
       ->required();
   auto* clip = sub->add_option("--clip", a->clip, "Source clip to retarget (default: the first)");
   auto* all = sub->add_flag("--all-clips", a->all_clips, "Retarget every source clip");
@@ -202,12 +216,14 @@ void register_retarget(CLI::App& app) {
   sub->add_option("--mapping", a->mapping, "Mapping JSON (from `chainshift match -o`, possibly edited): used as is");
   sub->add_option("--settings", a->settings, "Settings JSON: IK per chain, root motion, rest alignment, fps");
   sub->add_option("--fps", a->fps, "Output rate (overrides the settings; 0: the source clip's own frame times)")
-      ->check(CLI::NonNegativeNumber);
-  sub->add_option("--threads", a->threads, "Threads over frames (0: all cores)")->check(CLI::NonNegativeNumber);
-  sub->add_option("--weights", a->weights, "Matching weights root=..,end=..,dir=..,median=..,name=..,min=..");
+      ->check(number_at_least(0.0, false));
+  sub->add_option("--threads", a->threads, "Threads over frames (0: all cores)")->check(number_at_least(0.0, true));
+  sub->add_option("--weights", a->weights, "Matching weights root=..,end=..,dir=..,median=..,name=..,min=..")
+      ->check(weights_value());
   sub->add_option("--device", a->device,
                   "Where frames are evaluated: cpu, gpu (the Vulkan backend on any Vulkan device, lavapipe included; "
-                  "none is an error) or auto (default: a hardware GPU when one exists, else the CPU; says which)");
+                  "none is an error) or auto (default: a hardware GPU when one exists, else the CPU; says which)")
+      ->check(one_of({"cpu", "gpu", "auto"}));
   sub->add_flag("--json", a->json, "Print one JSON object: mapping, clips, device, notes");
   a->source_rig.add_to(sub, "-source", "source");
   a->target_rig.add_to(sub, "-target", "target");

@@ -8,10 +8,16 @@ void RigArgs::add_to(CLI::App* app, const std::string& suffix, const std::string
   app->add_option("--armature" + suffix, armature_file, "Armature JSON file editing the " + who + "'s chains");
   app->add_option("--controls-from" + suffix, controls_from,
                   "Skinned file of the same rig: joints it lacks or does not deform are the " + who + "'s control bones");
-  app->add_option("--up" + suffix, up, "The " + who + "'s up axis (+X, -Y, +Z, ...); default +Y");
-  app->add_option("--forward" + suffix, forward, "The " + who + "'s facing axis; default: detected");
-  app->add_option("--units" + suffix, units, "Metres per file unit of the " + who + " (reporting only)");
+  app->add_option("--up" + suffix, up, "The " + who + "'s up axis (+X, -Y, +Z, ...); default +Y")->check(axis_value());
+  app->add_option("--forward" + suffix, forward, "The " + who + "'s facing axis; default: detected")->check(axis_value());
+  app->add_option("--units" + suffix, units, "Metres per file unit of the " + who + " (reporting only)")
+      ->check(number_at_least(0.0, false));
   app->add_flag("--keep-control-bones" + suffix, keep_control_bones, "Do not skip the " + who + "'s control bones");
+}
+
+void RigArgs::add_inputs(RunInputs& inputs, const std::string& suffix) const {
+  inputs.add(armature_file, "--armature" + suffix);
+  inputs.add(controls_from, "--controls-from" + suffix);
 }
 
 Rig RigArgs::build(const Character& character, std::shared_ptr<Character>& reference_holder) const {
@@ -25,11 +31,11 @@ Rig RigArgs::build(const Character& character, std::shared_ptr<Character>& refer
   CanonicalOptions co;
   if (!up.empty()) {
     co.up = parse_axis(up);
-    if (!co.up) throw Error("--up: '" + up + "' is not an axis (use +X, -Y, +Z, ...)");
+    if (!co.up) throw UsageError("--up: '" + up + "' is not an axis (use +X, -Y, +Z, ...)");
   }
   if (!forward.empty()) {
     co.forward = parse_axis(forward);
-    if (!co.forward) throw Error("--forward: '" + forward + "' is not an axis (use +X, -Y, +Z, ...)");
+    if (!co.forward) throw UsageError("--forward: '" + forward + "' is not an axis (use +X, -Y, +Z, ...)");
   }
   if (units > 0.0f) co.units = units;
   return make_rig(character, ao, co);

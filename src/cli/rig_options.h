@@ -9,6 +9,7 @@
 
 #include "chainshift/character.h"
 #include "chainshift/matching.h"
+#include "common.h"
 
 namespace chainshift::cli {
 
@@ -21,6 +22,9 @@ struct RigArgs {
 
   // Adds --armature<suffix>, --controls-from<suffix>, --up<suffix>, --forward<suffix>, --units<suffix>.
   void add_to(CLI::App* app, const std::string& suffix, const std::string& who);
+
+  // The files these options read (--armature<suffix>, --controls-from<suffix>), for RunInputs.
+  void add_inputs(RunInputs& inputs, const std::string& suffix) const;
 
   // A Rig over `character`, which (and the returned reference skeleton holder) must outlive it.
   Rig build(const Character& character, std::shared_ptr<Character>& reference_holder) const;

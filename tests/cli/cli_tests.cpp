@@ -26,6 +26,7 @@ std::string data_path(const std::string& name) { return std::string(CHAINSHIFT_T
 
 using testing::TempDir;
 
+using testing::lines_of;
 using testing::read_all;
 using testing::run_chainshift;
 using testing::RunResult;
@@ -121,13 +122,6 @@ TEST(CliInspectJson, CesiumManGltfWithSeparateBuffer) {
   EXPECT_EQ(j["clips"].size(), 1u);
 }
 
-std::vector<std::string> lines_of(const std::string& text) {
-  std::vector<std::string> lines;
-  std::istringstream in(text);
-  for (std::string line; std::getline(in, line);) lines.push_back(line);
-  return lines;
-}
-
 size_t indent_of(const std::string& line) {
   const size_t first = line.find_first_not_of(' ');
   return first == std::string::npos ? line.size() : first;
@@ -205,10 +199,7 @@ TEST(CliInspectClip, SelectsOneClip) {
 TEST(CliInspectClip, UnknownClipFailsNamingTheFile) {
   const std::string file = data_path("RobotExpressive.glb");
   const RunResult r = run_chainshift({"inspect", file, "--clip", "NoSuch"});
-  ASSERT_TRUE(r.exited) << r.describe();
-  EXPECT_NE(r.code, 0) << r.describe();
-  EXPECT_LT(r.code, 128) << r.describe();
-  EXPECT_FALSE(r.sanitizer_report()) << r.describe();
+  EXPECT_TRUE(r.failed_cleanly()) << r.describe();
   EXPECT_NE(r.err.find(file), std::string::npos) << r.describe();
   EXPECT_NE(r.err.find("NoSuch"), std::string::npos) << r.describe();
 }
@@ -298,8 +289,8 @@ TEST(CliUsage, NoSubcommandOrMissingFileArgumentIsAUsageError) {
   for (const std::vector<std::string>& args : {std::vector<std::string>{}, std::vector<std::string>{"inspect"}}) {
     const RunResult r = run_chainshift(args);
     ASSERT_TRUE(r.exited) << r.describe();
-    EXPECT_NE(r.code, 0) << r.describe();
-    EXPECT_LT(r.code, 128) << r.describe();
+    EXPECT_EQ(r.code, 2) << r.describe();
+    EXPECT_EQ(r.err.rfind("chainshift:", 0), 0u) << r.describe();
   }
 }
 

@@ -401,7 +401,8 @@ TEST(CliBake, BadShardIsAnError) {
   TempDir dir;
   for (const char* shard : {"2/2", "x/2", "1", "1/0", "-1/2"}) {
     const RunResult r = run_chainshift({"bake", "--source", kWalk, "--target", kCesiumMan, "--out", dir.file("out"), "--shard", shard});
-    EXPECT_TRUE(r.exited && r.code != 0 && !r.sanitizer_report()) << shard << "\n" << r.describe();
+    EXPECT_TRUE(r.exited && r.code == 2 && !r.sanitizer_report()) << shard << "\n" << r.describe();  // a usage error
+    EXPECT_NE(r.err.find("--shard"), std::string::npos) << r.err;
   }
 }
 
@@ -619,7 +620,7 @@ TEST(CliDevice, UnknownDeviceIsAnError) {
   TempDir dir;
   const std::string out = dir.file("out.glb");
   const RunResult r = run_chainshift({"retarget", kWalk, kCesiumMan, "-o", out, "--device", "tpu"});
-  EXPECT_TRUE(r.failed_cleanly()) << r.describe();
+  EXPECT_TRUE(r.exited && r.code == 2 && !r.sanitizer_report()) << r.describe();  // a usage error
   EXPECT_NE(r.err.find("--device: 'tpu'"), std::string::npos) << r.err;
   EXPECT_FALSE(fs::exists(out));
 }

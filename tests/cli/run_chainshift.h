@@ -42,6 +42,14 @@ struct RunResult {
   bool failed_cleanly() const { return exited && code == 1 && !sanitizer_report(); }
 };
 
+// The lines of a program's output.
+inline std::vector<std::string> lines_of(const std::string& text) {
+  std::vector<std::string> lines;
+  std::istringstream in(text);
+  for (std::string line; std::getline(in, line);) lines.push_back(line);
+  return lines;
+}
+
 inline RunResult run_chainshift(const std::vector<std::string>& args) {
   static int counter = 0;
   const std::filesystem::path dir = std::filesystem::temp_directory_path();
