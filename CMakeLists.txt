@@ -83,8 +83,9 @@ if(CHAINSHIFT_BUILD_TESTS)
   file(GLOB CLI_TESTS CONFIGURE_DEPENDS tests/cli/*.cpp)
   add_executable(cli_tests ${CLI_TESTS})
   target_link_libraries(cli_tests PRIVATE GTest::gtest_main nlohmann_json::nlohmann_json chainshift_warnings)
+  # CHAINSHIFT_README: the README of the source tree, checked against every subcommand's --help.
   target_compile_definitions(cli_tests PRIVATE CHAINSHIFT_TEST_DATA_DIR="${CHAINSHIFT_TEST_DATA_DIR}"
-    CHAINSHIFT_EXE="$<TARGET_FILE:chainshift>")
+    CHAINSHIFT_EXE="$<TARGET_FILE:chainshift>" CHAINSHIFT_README="${CMAKE_CURRENT_SOURCE_DIR}/README.md")
   add_dependencies(cli_tests chainshift)
   gtest_discover_tests(cli_tests DISCOVERY_TIMEOUT 60)
 endif()
