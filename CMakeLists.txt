@@ -71,14 +71,16 @@ if(CHAINSHIFT_BUILD_TESTS)
   # Core tests run the algorithms on the real characters, so they read files through chainshift_io.
   target_link_libraries(core_tests PRIVATE chainshift_io GTest::gtest_main chainshift_warnings)
   target_compile_definitions(core_tests PRIVATE CHAINSHIFT_TEST_DATA_DIR="${CHAINSHIFT_TEST_DATA_DIR}")
-  gtest_discover_tests(core_tests DISCOVERY_TIMEOUT 60)
+  # NO_PRETTY_VALUES: parameterised cases keep the names their generators give (pair and setting
+  # names), without CMake appending the parameter's bytes.
+  gtest_discover_tests(core_tests DISCOVERY_TIMEOUT 60 NO_PRETTY_VALUES)
 
   file(GLOB IO_TESTS CONFIGURE_DEPENDS tests/io/*.cpp)
   add_executable(io_tests ${IO_TESTS})
   target_link_libraries(io_tests PRIVATE chainshift_io GTest::gtest_main chainshift_warnings)
   target_compile_definitions(io_tests PRIVATE CHAINSHIFT_TEST_DATA_DIR="${CHAINSHIFT_TEST_DATA_DIR}"
     CHAINSHIFT_TOOLS_DIR="${CMAKE_CURRENT_SOURCE_DIR}/tests/tools")
-  gtest_discover_tests(io_tests DISCOVERY_TIMEOUT 60)
+  gtest_discover_tests(io_tests DISCOVERY_TIMEOUT 60 NO_PRETTY_VALUES)
 
   file(GLOB CLI_TESTS CONFIGURE_DEPENDS tests/cli/*.cpp)
   add_executable(cli_tests ${CLI_TESTS})
@@ -87,7 +89,7 @@ if(CHAINSHIFT_BUILD_TESTS)
   target_compile_definitions(cli_tests PRIVATE CHAINSHIFT_TEST_DATA_DIR="${CHAINSHIFT_TEST_DATA_DIR}"
     CHAINSHIFT_EXE="$<TARGET_FILE:chainshift>" CHAINSHIFT_README="${CMAKE_CURRENT_SOURCE_DIR}/README.md")
   add_dependencies(cli_tests chainshift)
-  gtest_discover_tests(cli_tests DISCOVERY_TIMEOUT 60)
+  gtest_discover_tests(cli_tests DISCOVERY_TIMEOUT 60 NO_PRETTY_VALUES)
 endif()
 
 # The Vulkan compute backend.

@@ -56,7 +56,7 @@ if(CHAINSHIFT_BUILD_TESTS)
     list(APPEND CHAINSHIFT_GPU_TEST_ENV "ASAN_OPTIONS=detect_leaks=1"
          "LSAN_OPTIONS=suppressions=${CMAKE_CURRENT_SOURCE_DIR}/tests/gpu/lsan.supp:print_suppressions=0")
   endif()
-  gtest_discover_tests(gpu_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+  gtest_discover_tests(gpu_tests DISCOVERY_TIMEOUT 60 NO_PRETTY_VALUES PROPERTIES TIMEOUT 600)
   # gtest_discover_tests flattens list-valued PROPERTIES (a second ENVIRONMENT entry would become a
   # property name), so the environment is set by a CTest include file that runs after discovery's.
   set(CHAINSHIFT_GPU_ENV_FILE ${CMAKE_CURRENT_BINARY_DIR}/gpu_tests_environment.cmake)

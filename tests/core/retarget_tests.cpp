@@ -385,7 +385,13 @@ INSTANTIATE_TEST_SUITE_P(
                  {"leg_joint_L_5", "leg_joint_R_5", "leg_joint_L_3", "leg_joint_R_3"}, {"toes.l", "toes.r", "foot.l", "foot.r"}},
         RealPair{"KayKit_Rig_Medium_MovementBasic.glb", "Rig_Medium|Walking_A", "kaykit_mannequin/manny_med_mod.gltf",
                  "RobotExpressive.glb", "hand.l", "LowerArm.L", "hand.r", {"Foot.L", "Foot.R"}, {"toes.l", "toes.r", "foot.l", "foot.r"}}),
-    [](const auto& info) { return "pair" + std::to_string(info.index); });
+    [](const auto& info) {  // e.g. cmu_01_01_to_CesiumMan, KayKit_Rig_Medium_MovementBasic_Walking_A_to_RobotExpressive
+      auto stem = [](const std::string& path) { return path.substr(path.find_last_of('/') + 1, path.find_last_of('.') - path.find_last_of('/') - 1); };
+      const std::string clip = info.param.clip.substr(info.param.clip.find('|') + 1);
+      std::string name = stem(info.param.source) + (clip.empty() ? "" : "_" + clip) + "_to_" + stem(info.param.target);
+      for (char& c : name) c = (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') ? c : '_';
+      return name;
+    });
 
 // ---- IK-style control joints ----
 
