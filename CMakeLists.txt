@@ -95,6 +95,9 @@ endif()
 # The Vulkan compute backend.
 include(cmake/gpu.cmake)
 
+if(NOT CHAINSHIFT_BUILD_BENCH)
+  message(STATUS "chainshift: CHAINSHIFT_BUILD_BENCH=OFF: no benchmark or study programs, no bench_throughput_runs test")
+endif()
 if(CHAINSHIFT_BUILD_BENCH)
   # Studies and benchmarks: small programs that print their figures.
   add_executable(pairing_study bench/pairing_study.cpp)

@@ -6,12 +6,18 @@
 find_package(Vulkan QUIET)
 find_program(CHAINSHIFT_GLSLANG_VALIDATOR NAMES glslangValidator HINTS "$ENV{VULKAN_SDK}/bin")
 
+# Under CI=true a missing backend is an error, never a silent skip.
+if("$ENV{CI}" STREQUAL "true")
+  set(CHAINSHIFT_GPU_MISSING FATAL_ERROR)
+else()
+  set(CHAINSHIFT_GPU_MISSING STATUS)
+endif()
 if(NOT Vulkan_FOUND)
-  message(STATUS "chainshift: Vulkan not found (package libvulkan-dev): skipping chainshift_gpu and gpu_tests")
+  message(${CHAINSHIFT_GPU_MISSING} "chainshift: Vulkan not found (package libvulkan-dev): skipping chainshift_gpu and gpu_tests")
   return()
 endif()
 if(NOT CHAINSHIFT_GLSLANG_VALIDATOR)
-  message(STATUS "chainshift: glslangValidator not found (package glslang-tools): skipping chainshift_gpu and gpu_tests")
+  message(${CHAINSHIFT_GPU_MISSING} "chainshift: glslangValidator not found (package glslang-tools): skipping chainshift_gpu and gpu_tests")
   return()
 endif()
 

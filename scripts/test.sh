@@ -11,4 +11,11 @@ bash scripts/build.sh "$dir" "$@"
 export XDG_RUNTIME_DIR=${XDG_RUNTIME_DIR:-/tmp/chainshift-xdg}
 mkdir -p "$XDG_RUNTIME_DIR"
 echo "test: ctest --test-dir $dir -j$(nproc)"
-ctest --test-dir "$dir" --output-on-failure -j"$(nproc)"
+log=$(mktemp)
+trap 'rm -f "$log"' EXIT
+ctest --test-dir "$dir" --output-on-failure -j"$(nproc)" | tee "$log"
+# Under CI=true nothing may be skipped silently: a skipped test fails the run.
+if [ "${CI:-}" = "true" ] && grep -q "(Skipped)" "$log"; then
+  echo "test: CI=true and tests were skipped (listed above)" >&2
+  exit 1
+fi
