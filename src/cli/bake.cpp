@@ -296,7 +296,7 @@ void run_bake(const BakeArgs& a) {
     if (fs::exists(status) && !fs::is_directory(status))
       throw Error("--out " + a.out_dir + ": is a file, not a folder (give a folder for the outputs)");
     fs::create_directories(a.out_dir, ec);
-    if (ec || !fs::is_directory(a.out_dir))
+    if (ec || !fs::is_directory(a.out_dir, ec))
       throw Error("--out " + a.out_dir + ": cannot create the output folder" + (ec ? ": " + ec.message() : ""));
   }
   if (!a.report.empty()) {

@@ -208,9 +208,23 @@ TEST(CliNoOverwrite, BakeOutputsAndReport) {
   ASSERT_EQ(j["jobs"].size(), 1u);
   EXPECT_FALSE(j["jobs"][0]["ok"].get<bool>());
   c.expect_untouched();
-  // The report over a source, and bvh outputs over a source of the folder they are read from.
+  // The report over a source.
   expect_refused({"bake", "--source", c.cmu, "--target", c.robot, "--out", out.string(), "--json", c.cmu}, c.cmu);
   c.expect_untouched();
+  // --format bvh into the sources' own folder, run twice: the second run's sources include the
+  // first run's output c__r__c.bvh, which job (c.bvh, r.glb) would write again.
+  const fs::path folder = c.dir.path / "mocap";
+  fs::create_directories(folder);
+  fs::copy_file(c.cmu, folder / "c.bvh");
+  const std::vector<std::string> twice = {"bake", "--source", folder.string(), "--target", c.robot, "--out", folder.string(),
+                                          "--format", "bvh", "--jobs", "1"};
+  ASSERT_TRUE(run_chainshift(twice).succeeded());
+  ASSERT_TRUE(fs::exists(folder / "c__r__c.bvh"));
+  const std::string first_output = read_all(folder / "c__r__c.bvh");
+  const RunResult again = run_chainshift(twice);
+  EXPECT_TRUE(again.failed_cleanly()) << again.describe();
+  EXPECT_NE(again.err.find("would overwrite"), std::string::npos) << again.err;
+  EXPECT_EQ(read_all(folder / "c__r__c.bvh"), first_output);
 }
 
 TEST(CliBakeOut, AFileIsNotAFolder) {
