@@ -12,7 +12,7 @@ shift || true
 if command -v ccache >/dev/null; then
   if [ -z "${CCACHE_DIR:-}" ]; then
     CCACHE_DIR=/var/cache/chainshift-ccache
-    mkdir -p "$CCACHE_DIR" 2>/dev/null && [ -w "$CCACHE_DIR" ] || CCACHE_DIR=$HOME/.cache/chainshift-ccache
+    mkdir -p "$CCACHE_DIR" 2>/dev/null && [ -w "$CCACHE_DIR" ] || CCACHE_DIR=${HOME:-/tmp}/.cache/chainshift-ccache
   fi
   export CCACHE_DIR
   # Paths inside the clone hash as relative paths, so another clone (another folder) hits the cache.
