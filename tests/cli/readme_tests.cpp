@@ -4,7 +4,6 @@
 #include <gtest/gtest.h>
 
 #include <cctype>
-#include <regex>
 #include <set>
 #include <sstream>
 #include <string>
@@ -20,13 +19,18 @@ using testing::read_all;
 using testing::run_chainshift;
 using testing::RunResult;
 
+// Every "--name" (a letter or digit, then letters, digits and '-') not inside a longer word.
+// Scanned by hand: std::regex trips GCC 12's -Wmaybe-uninitialized under the sanitizers.
 std::set<std::string> long_flags(const std::string& text) {
   std::set<std::string> flags;
-  static const std::regex flag("--[A-Za-z0-9][A-Za-z0-9-]*");
-  for (auto it = std::sregex_iterator(text.begin(), text.end(), flag); it != std::sregex_iterator(); ++it) {
-    const size_t at = static_cast<size_t>(it->position());
-    if (at > 0 && (std::isalnum(static_cast<unsigned char>(text[at - 1])) || text[at - 1] == '-')) continue;
-    flags.insert(it->str());
+  auto word = [](char c) { return std::isalnum(static_cast<unsigned char>(c)) != 0 || c == '-'; };
+  for (size_t at = text.find("--"); at != std::string::npos; at = text.find("--", at + 2)) {
+    if (at > 0 && word(text[at - 1])) continue;
+    size_t end = at + 2;
+    if (end >= text.size() || !std::isalnum(static_cast<unsigned char>(text[end]))) continue;
+    while (end < text.size() && word(text[end])) ++end;
+    flags.insert(text.substr(at, end - at));
+    at = end - 2;
   }
   return flags;
 }
