@@ -13,6 +13,19 @@ option(CHAINSHIFT_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSan
 option(CHAINSHIFT_WERROR "Treat warnings as errors" ON)
 option(CHAINSHIFT_BUILD_TESTS "Build the tests" ON)
 option(CHAINSHIFT_FUZZ "Build the libFuzzer harnesses of tests/fuzz (clang only; see tests/fuzz/run.sh)" OFF)
+option(CHAINSHIFT_BUILD_BENCH "Build the benchmarks and studies in bench/" ON)
+option(CHAINSHIFT_CCACHE "Compile through ccache when it is installed" ON)
+
+# ccache (Debian package ccache, installed by scripts/setup.sh): the scripts keep its cache in a
+# folder that outlives the clone (CCACHE_DIR, see scripts/build.sh).
+if(CHAINSHIFT_CCACHE AND NOT CMAKE_CXX_COMPILER_LAUNCHER)
+  find_program(CHAINSHIFT_CCACHE_PROGRAM ccache)
+  if(CHAINSHIFT_CCACHE_PROGRAM)
+    set(CMAKE_CXX_COMPILER_LAUNCHER ${CHAINSHIFT_CCACHE_PROGRAM})
+  else()
+    message(STATUS "chainshift: ccache not found (package ccache): compiling without a cache")
+  endif()
+endif()
 
 find_package(glm REQUIRED)
 find_package(nlohmann_json REQUIRED)
@@ -59,7 +72,9 @@ if(CHAINSHIFT_BUILD_TESTS)
   # Core tests run the algorithms on the real characters, so they read files through chainshift_io.
   target_link_libraries(core_tests PRIVATE chainshift_io GTest::gtest_main chainshift_warnings)
   target_compile_definitions(core_tests PRIVATE CHAINSHIFT_TEST_DATA_DIR="${CHAINSHIFT_TEST_DATA_DIR}")
-  gtest_discover_tests(core_tests DISCOVERY_TIMEOUT 60)
+  # NO_PRETTY_VALUES: parameterised cases keep the names their generators give (pair and setting
+  # names), without CMake appending the parameter's bytes.
+  gtest_discover_tests(core_tests DISCOVERY_TIMEOUT 60 NO_PRETTY_VALUES)
 
   file(GLOB IO_TESTS CONFIGURE_DEPENDS tests/io/*.cpp)
   add_executable(io_tests ${IO_TESTS})
@@ -67,29 +82,33 @@ if(CHAINSHIFT_BUILD_TESTS)
   target_compile_definitions(io_tests PRIVATE CHAINSHIFT_TEST_DATA_DIR="${CHAINSHIFT_TEST_DATA_DIR}"
     CHAINSHIFT_TOOLS_DIR="${CMAKE_CURRENT_SOURCE_DIR}/tests/tools" CHAINSHIFT_EXE="$<TARGET_FILE:chainshift>")
   add_dependencies(io_tests chainshift)  # the hostile-input tests run the command too
-  gtest_discover_tests(io_tests DISCOVERY_TIMEOUT 60)
+  gtest_discover_tests(io_tests DISCOVERY_TIMEOUT 60 NO_PRETTY_VALUES)
 
   file(GLOB CLI_TESTS CONFIGURE_DEPENDS tests/cli/*.cpp)
   add_executable(cli_tests ${CLI_TESTS})
   target_link_libraries(cli_tests PRIVATE GTest::gtest_main nlohmann_json::nlohmann_json chainshift_warnings)
+  # CHAINSHIFT_README: the README of the source tree, checked against every subcommand's --help.
   target_compile_definitions(cli_tests PRIVATE CHAINSHIFT_TEST_DATA_DIR="${CHAINSHIFT_TEST_DATA_DIR}"
-    CHAINSHIFT_EXE="$<TARGET_FILE:chainshift>")
+    CHAINSHIFT_EXE="$<TARGET_FILE:chainshift>" CHAINSHIFT_README="${CMAKE_CURRENT_SOURCE_DIR}/README.md")
   add_dependencies(cli_tests chainshift)
-  gtest_discover_tests(cli_tests DISCOVERY_TIMEOUT 60)
+  gtest_discover_tests(cli_tests DISCOVERY_TIMEOUT 60 NO_PRETTY_VALUES)
 endif()
-
-# Studies and benchmarks: small programs that print their figures.
-add_executable(pairing_study bench/pairing_study.cpp)
-target_link_libraries(pairing_study PRIVATE chainshift_io nlohmann_json::nlohmann_json chainshift_warnings)
 
 # The Vulkan compute backend.
 include(cmake/gpu.cmake)
 
-# Throughput benchmarks.
-include(cmake/bench.cmake)
-
-add_executable(weights_study bench/weights_study.cpp)
-target_link_libraries(weights_study PRIVATE chainshift_io nlohmann_json::nlohmann_json chainshift_warnings)
+if(NOT CHAINSHIFT_BUILD_BENCH)
+  message(STATUS "chainshift: CHAINSHIFT_BUILD_BENCH=OFF: no benchmark or study programs, no bench_throughput_runs test")
+endif()
+if(CHAINSHIFT_BUILD_BENCH)
+  # Studies and benchmarks: small programs that print their figures.
+  add_executable(pairing_study bench/pairing_study.cpp)
+  target_link_libraries(pairing_study PRIVATE chainshift_io nlohmann_json::nlohmann_json chainshift_warnings)
+  add_executable(weights_study bench/weights_study.cpp)
+  target_link_libraries(weights_study PRIVATE chainshift_io nlohmann_json::nlohmann_json chainshift_warnings)
+  # Throughput benchmarks.
+  include(cmake/bench.cmake)
+endif()
 
 # libFuzzer harnesses (tests/fuzz/run.sh configures a clang build with this on).
 if(CHAINSHIFT_FUZZ)

@@ -6,12 +6,18 @@
 find_package(Vulkan QUIET)
 find_program(CHAINSHIFT_GLSLANG_VALIDATOR NAMES glslangValidator HINTS "$ENV{VULKAN_SDK}/bin")
 
+# Under CI=true a missing backend is an error, never a silent skip.
+if("$ENV{CI}" STREQUAL "true")
+  set(CHAINSHIFT_GPU_MISSING FATAL_ERROR)
+else()
+  set(CHAINSHIFT_GPU_MISSING STATUS)
+endif()
 if(NOT Vulkan_FOUND)
-  message(STATUS "chainshift: Vulkan not found (package libvulkan-dev): skipping chainshift_gpu and gpu_tests")
+  message(${CHAINSHIFT_GPU_MISSING} "chainshift: Vulkan not found (package libvulkan-dev): skipping chainshift_gpu and gpu_tests")
   return()
 endif()
 if(NOT CHAINSHIFT_GLSLANG_VALIDATOR)
-  message(STATUS "chainshift: glslangValidator not found (package glslang-tools): skipping chainshift_gpu and gpu_tests")
+  message(${CHAINSHIFT_GPU_MISSING} "chainshift: glslangValidator not found (package glslang-tools): skipping chainshift_gpu and gpu_tests")
   return()
 endif()
 
@@ -56,7 +62,7 @@ if(CHAINSHIFT_BUILD_TESTS)
     list(APPEND CHAINSHIFT_GPU_TEST_ENV "ASAN_OPTIONS=detect_leaks=1"
          "LSAN_OPTIONS=suppressions=${CMAKE_CURRENT_SOURCE_DIR}/tests/gpu/lsan.supp:print_suppressions=0")
   endif()
-  gtest_discover_tests(gpu_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+  gtest_discover_tests(gpu_tests DISCOVERY_TIMEOUT 60 NO_PRETTY_VALUES PROPERTIES TIMEOUT 600)
   # gtest_discover_tests flattens list-valued PROPERTIES (a second ENVIRONMENT entry would become a
   # property name), so the environment is set by a CTest include file that runs after discovery's.
   set(CHAINSHIFT_GPU_ENV_FILE ${CMAKE_CURRENT_BINARY_DIR}/gpu_tests_environment.cmake)
