@@ -62,7 +62,7 @@ void register_match(CLI::App& app) {
   sub->add_option("target", a->target, "Target character file")->required();
   sub->add_option("-o,--output", a->output, "Write the mapping JSON here");
   sub->add_flag("--json", a->json, "Print the mapping JSON on stdout");
-  sub->add_option("--weights", a->weights, "root=..,end=..,dir=..,median=..,name=..,min=..")->check(weights_value());
+  sub->add_option("--weights", a->weights, "root=..,end=..,dir=..,median=..,length=..,name=..,min=..")->check(weights_value());
   a->source_rig.add_to(sub, "-source", "source");
   a->target_rig.add_to(sub, "-target", "target");
   sub->callback([a] { run_match(*a); });

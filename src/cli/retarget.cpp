@@ -219,7 +219,7 @@ void register_retarget(CLI::App& app) {
   sub->add_option("--fps", a->fps, "Output rate (overrides the settings; 0: the source clip's own frame times)")
       ->check(number_at_least(0.0, false));
   sub->add_option("--threads", a->threads, "Threads over frames (0: all cores)")->check(number_at_least(0.0, true));
-  sub->add_option("--weights", a->weights, "Matching weights root=..,end=..,dir=..,median=..,name=..,min=..")
+  sub->add_option("--weights", a->weights, "Matching weights root=..,end=..,dir=..,median=..,length=..,name=..,min=..")
       ->check(weights_value());
   sub->add_option("--device", a->device,
                   "Where frames are evaluated: cpu, gpu (the Vulkan backend on any Vulkan device, lavapipe included; "
