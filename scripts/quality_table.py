@@ -48,12 +48,6 @@ DRIFT_LIMIT = 1e-5
 GROUND_LIMIT = 0.03
 
 
-def clip_of_source(path, clip):
-    if clip:
-        return clip
-    return None  # a BVH has one clip
-
-
 def run(cmd):
     return subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True)
 
