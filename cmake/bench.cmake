@@ -17,3 +17,8 @@ if(CHAINSHIFT_BUILD_TESTS AND NOT CHAINSHIFT_SANITIZE)
   add_test(NAME bench_throughput_runs COMMAND throughput ${CMAKE_SOURCE_DIR}/tests/data --min-time 0 --json)
   set_tests_properties(bench_throughput_runs PROPERTIES TIMEOUT 300 ENVIRONMENT "XDG_RUNTIME_DIR=${CMAKE_BINARY_DIR}/xdg_runtime")
 endif()
+# Output digests over 840 CPU cases (bench/output_digest.cpp): run before and after a refactor that
+# must not change behaviour, and diff the two outputs.
+add_executable(output_digest bench/output_digest.cpp)
+target_link_libraries(output_digest PRIVATE chainshift_io chainshift_warnings)
+target_compile_definitions(output_digest PRIVATE CHAINSHIFT_BENCH_DATA_DIR="${CMAKE_SOURCE_DIR}/tests/data")
