@@ -48,7 +48,7 @@ struct Loaded {
 std::unique_ptr<Loaded> load(const std::string& dir, const std::string& file) {
   auto l = std::make_unique<Loaded>();
   l->character = io::load_character(dir + "/" + file).take();
-  l->rig = make_rig(l->character);
+  l->rig = make_rig(l->character).take();
   return l;
 }
 
@@ -108,15 +108,15 @@ int main(int argc, char** argv) {
             s.defaults.anchor = anchor;
             if (root == 1) s.root.in_place = true, s.root.horizontal_scale = 0.7f, s.root.vertical_scale = 1.2f;
             if (root == 2) s.root.foot_contact = false;
-            const RetargetPlan plan = compile_plan(source->rig, target->rig, mapping, s, &source->character.clips[clip]);
-            const DenseClip out = retarget_clip(plan, s, dense, 1);
+            const RetargetPlan plan = compile_plan(source->rig, target->rig, mapping, s, &source->character.clips[clip]).take();
+            const DenseClip out = retarget_clip(plan, dense, 1).take();
             Fnv clip_digest, frame_digest;
             for (const Transform& t : out.local) clip_digest.add(t);
             FrameScratch scratch;
             scratch.reserve(plan);
             std::vector<Transform> pose(plan.target_joints);
             for (int f = 0; f < std::min(frames, 6); ++f) {
-              retarget_frame(plan, s, dense.frame(f), dense.ancestor_world[f], pose, scratch);
+              retarget_frame(plan, dense.frame(f), dense.ancestor_world[f], pose, scratch).take();
               for (const Transform& t : pose) frame_digest.add(t);
             }
             char line[256];

@@ -55,7 +55,7 @@ int main(int argc, char** argv) {
       ref = io::load_character(dir + "/" + p.reference).take();
       ao.reference = &ref.skeleton;
     }
-    const Rig rs = make_rig(s, ao), rt = make_rig(t);
+    const Rig rs = make_rig(s, ao).take(), rt = make_rig(t).take();
     const ChainMapping m = match_chains(rs, rt);
     const Clip& clip = s.clips[s.find_clip(p.clip)];
     const DenseClip src = sample_dense(s.skeleton, clip);
@@ -65,10 +65,10 @@ int main(int argc, char** argv) {
     for (int ik = 0; ik < 2; ++ik) {
       RetargetSettings st;
       st.defaults.ik = ik == 1 ? IkMode::kAuto : IkMode::kOff;
-      const RetargetPlan plan = compile_plan(rs, rt, m, st, &clip);
-      const DenseClip dst = retarget_clip(plan, st, src);
+      const RetargetPlan plan = compile_plan(rs, rt, m, st, &clip).take();
+      const DenseClip dst = retarget_clip(plan, src).take();
       const auto tw = world_transforms(t.skeleton, dst);
-      const DirectionReport r = limb_direction_errors(rs, sw, labels_for(labels, p.source), rt, tw, labels_for(labels, p.target), src.frames);
+      const DirectionReport r = limb_direction_errors(rs, sw, labels_for(labels, p.source), rt, tw, labels_for(labels, p.target), src.frames).take();
       figures[2 * ik] = r.mean_deg;
       figures[2 * ik + 1] = r.p95_deg;
       nlohmann::json segs = nlohmann::json::object();

@@ -115,7 +115,7 @@ struct Loaded {
 std::unique_ptr<Loaded> load(const std::string& path) {
   auto l = std::make_unique<Loaded>();
   l->character = io::load_character(path).take();
-  l->rig = make_rig(l->character);
+  l->rig = make_rig(l->character).take();
   return l;
 }
 
@@ -162,7 +162,7 @@ struct GpuBench {
     context.emplace(std::move(c).take());
     gpu::RetargeterOptions o;
     o.log = [](const std::string&) {};
-    retargeter = std::make_unique<gpu::VulkanRetargeter>(*context, o);
+    retargeter = std::make_unique<gpu::VulkanRetargeter>(gpu::VulkanRetargeter::create(*context, o).take());
     device = context->device_name();
   }
 };
@@ -173,10 +173,10 @@ struct GpuTiming {
   double seconds = 0.0, device_ms = 0.0, upload_ms = 0.0, download_ms = 0.0;
   int submissions = 0;
 };
-GpuTiming time_gpu(GpuBench& g, const RetargetPlan& plan, const RetargetSettings& settings, const DenseClip& dense, int jobs,
+GpuTiming time_gpu(GpuBench& g, const RetargetPlan& plan, const DenseClip& dense, int jobs,
                    double min_time) {
-  g.retargeter->clear_plans();
-  const int p = g.retargeter->add_plan(plan, settings);
+  g.retargeter->clear_plans().take();
+  const int p = g.retargeter->add_plan(plan).take();
   std::vector<gpu::Job> list;
   for (int k = 0; k < jobs; ++k) {
     const int a = static_cast<int>(static_cast<long long>(dense.frames) * k / jobs);
@@ -184,7 +184,7 @@ GpuTiming time_gpu(GpuBench& g, const RetargetPlan& plan, const RetargetSettings
     list.push_back({p, &dense, a, b - a});
   }
   GpuTiming t;
-  t.seconds = time_median([&] { (void)g.retargeter->run(list); }, min_time);
+  t.seconds = time_median([&] { (void)g.retargeter->run(list).take(); }, min_time);
   const gpu::RunStats& st = g.retargeter->last_run();
   t.device_ms = st.gpu_ms;
   t.upload_ms = st.upload_ms;
@@ -297,11 +297,11 @@ int main(int argc, char** argv) {
             cs.solver = w.solver;
             settings.chains[limb] = cs;
           }
-        const RetargetPlan plan = compile_plan(source->rig, target->rig, mapping, settings, &clip);
+        const RetargetPlan plan = compile_plan(source->rig, target->rig, mapping, settings, &clip).take();
         double rate[2];
         const int counts[2] = {1, all};
         for (int k = 0; k < 2; ++k) {
-          const double s = time_median([&] { (void)retarget_clip(plan, settings, dense, counts[k]); }, o.min_time);
+          const double s = time_median([&] { (void)retarget_clip(plan, dense, counts[k]); }, o.min_time);
           rate[k] = dense.frames / s;
         }
         const double scaling = rate[1] / rate[0];
@@ -321,15 +321,15 @@ int main(int argc, char** argv) {
                                   {"scaling", scaling}};
 #if CHAINSHIFT_HAVE_GPU
         if (g.context) {
-          g.retargeter->clear_plans();
-          const bool on_gpu = g.retargeter->on_gpu(g.retargeter->add_plan(plan, settings));
+          g.retargeter->clear_plans().take();
+          const bool on_gpu = g.retargeter->on_gpu(g.retargeter->add_plan(plan).take());
           if (!on_gpu) {
             if (!o.json) std::printf("  %-10s GPU      : runs on the CPU (%s)\n", "", g.retargeter->fallback_reason(0).c_str());
             t["workloads"][w.name]["gpu"] = {{"fallback", g.retargeter->fallback_reason(0)}};
           } else {
             nlohmann::json gj;
             for (int jobs : {1, 100}) {
-              const GpuTiming gt = time_gpu(g, plan, settings, dense, jobs, o.min_time);
+              const GpuTiming gt = time_gpu(g, plan, dense, jobs, o.min_time);
               const double r = dense.frames / gt.seconds;
               const double device_rate = gt.device_ms > 0 ? dense.frames / (gt.device_ms * 1e-3) : 0.0;
               if (!o.json)
@@ -377,9 +377,9 @@ int main(int argc, char** argv) {
         std::atomic<int> next{0};
         parallel(workers, [&](int) {
           for (int k = next++; k < jobs; k = next++) {
-            plans[k] = compile_plan(bsource->rig, btarget->rig, bmap, settings, &bclip);
+            plans[k] = compile_plan(bsource->rig, btarget->rig, bmap, settings, &bclip).take();
             clips[k] = sample_dense(bsource->character.skeleton, bclip);
-            if (and_retarget_on_cpu) (void)retarget_clip(plans[k], settings, clips[k], clip_threads);
+            if (and_retarget_on_cpu) (void)retarget_clip(plans[k], clips[k], clip_threads);
           }
         });
       };
@@ -392,10 +392,10 @@ int main(int argc, char** argv) {
         // The workers compile and sample, then every job goes to the device in one run().
         report["gpu_batch"] = batch_scaling(o, "gpu", frames, [&](int jobs) {
           prepare(jobs, false);
-          g.retargeter->clear_plans();
+          g.retargeter->clear_plans().take();
           std::vector<gpu::Job> list(jobs);
-          for (int k = 0; k < jobs; ++k) list[k] = {g.retargeter->add_plan(plans[k], settings), &clips[k], 0, -1};
-          (void)g.retargeter->run(list);
+          for (int k = 0; k < jobs; ++k) list[k] = {g.retargeter->add_plan(plans[k]).take(), &clips[k], 0, -1};
+          (void)g.retargeter->run(list).take();
         });
       } else if (!o.json) {
         std::printf("gpu: no Vulkan device (%s)\n", g.error.c_str());

@@ -38,7 +38,7 @@ int main(int argc, char** argv) {
   for (const auto& group : groups)
     for (const auto& f : group) {
       chars[f] = io::load_character(dir + "/" + f).take();
-      rigs[f] = make_rig(chars[f]);
+      rigs[f] = make_rig(chars[f]).take();
     }
   struct Candidate {
     const char* name;

@@ -25,6 +25,9 @@ endif()
 set(CHAINSHIFT_SHADER_DIR ${CMAKE_CURRENT_BINARY_DIR}/generated/shaders)
 file(MAKE_DIRECTORY ${CHAINSHIFT_SHADER_DIR})
 file(GLOB CHAINSHIFT_SHADERS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/shaders/*.comp)
+# Headers the shaders include (#include through GL_GOOGLE_include_directive), shared with the C++
+# side: shaders/plan_layout.h is the packed plan's layout for both.
+file(GLOB CHAINSHIFT_SHADER_INCLUDES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/shaders/*.h)
 set(CHAINSHIFT_SHADER_HEADERS)
 foreach(shader ${CHAINSHIFT_SHADERS})
   get_filename_component(name ${shader} NAME_WE)
@@ -32,7 +35,7 @@ foreach(shader ${CHAINSHIFT_SHADERS})
   add_custom_command(
     OUTPUT ${header}
     COMMAND ${CHAINSHIFT_GLSLANG_VALIDATOR} -V --target-env vulkan1.0 --vn ${name}_comp_spv -o ${header} ${shader}
-    DEPENDS ${shader}
+    DEPENDS ${shader} ${CHAINSHIFT_SHADER_INCLUDES}
     COMMENT "glslangValidator ${name}.comp -> SPIR-V"
     VERBATIM)
   list(APPEND CHAINSHIFT_SHADER_HEADERS ${header})
@@ -43,7 +46,8 @@ file(GLOB GPU_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/gpu/*.cp
 add_library(chainshift_gpu ${GPU_SOURCES} ${CHAINSHIFT_SHADER_HEADERS})
 add_dependencies(chainshift_gpu chainshift_shaders)
 target_include_directories(chainshift_gpu PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_include_directories(chainshift_gpu PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src/gpu ${CHAINSHIFT_SHADER_DIR})
+target_include_directories(chainshift_gpu PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src/gpu ${CMAKE_CURRENT_SOURCE_DIR}/shaders
+                           ${CHAINSHIFT_SHADER_DIR})
 target_link_libraries(chainshift_gpu PUBLIC chainshift_core Vulkan::Vulkan PRIVATE chainshift_warnings)
 
 if(CHAINSHIFT_BUILD_TESTS)
@@ -51,6 +55,8 @@ if(CHAINSHIFT_BUILD_TESTS)
   add_executable(gpu_tests ${GPU_TESTS})
   target_link_libraries(gpu_tests PRIVATE chainshift_io chainshift_gpu GTest::gtest_main Vulkan::Vulkan chainshift_warnings)
   target_compile_definitions(gpu_tests PRIVATE CHAINSHIFT_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/tests/data")
+  # The layout test reads plan_pack.h (src/gpu) and plan_layout.h (shaders): the packed plan itself.
+  target_include_directories(gpu_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src/gpu ${CMAKE_CURRENT_SOURCE_DIR}/shaders)
   # Vulkan's loader and layers want XDG_RUNTIME_DIR (any writable folder). Under the sanitizers,
   # LeakSanitizer reports allocations the lavapipe driver never frees: the suppressions file names
   # only the driver's library (libvulkan_lvp), never ours; a forgotten vkDestroy* is caught by the

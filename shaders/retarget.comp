@@ -4,9 +4,13 @@
 //
 // Every operation mirrors the CPU reference in the same order and float32 precision: quaternion
 // extraction is glm::quat_cast's branch order, products are parenthesised as in the C++ code.
-// Quaternions are vec4(x, y, z, w). Buffer layouts are written by src/gpu/retargeter.cpp
-// (PlanWriter); all reads are whole vec4 / ivec4 values (lavapipe scalarises per-lane loads).
+// Quaternions are vec4(x, y, z, w). The packed plan's layout is shaders/plan_layout.h, shared with
+// the C++ side that writes it (src/gpu/plan_pack.cpp); every setting arrives resolved (IK on per
+// chain, anchors, foot contact), so nothing here decides a rule. All reads are whole vec4 / ivec4
+// values (lavapipe scalarises per-lane loads).
 #version 450
+#extension GL_GOOGLE_include_directive : require
+#include "plan_layout.h"
 
 // One workgroup covers frames of one job only, so the job, its plan and every loop bound are uniform
 // across the workgroup: lavapipe then reads the plan tables with scalar loads and indexes the
@@ -34,9 +38,8 @@ layout(push_constant) uniform Push {
   int unused;
 } pc;
 
-// These must equal the constants of the same names in src/gpu/retargeter.cpp.
-const int kMaxChainNodes = 32;
-const int kMaxJoints = 128;  // per character
+const int kMaxChainNodes = CS_MAX_CHAIN_NODES;
+const int kMaxJoints = CS_MAX_JOINTS;  // per character
 
 // ---- quaternion and matrix helpers (glm semantics) ----
 
@@ -165,13 +168,13 @@ mat4 tw_get(int j) { return mat4(tw3[j]); }
 vec3 lt[kMaxJoints];
 vec4 lr[kMaxJoints];
 vec3 ls[kMaxJoints];
-int g_target_i;  // plan_i index of target joint 0 (two ivec4 per joint)
+int g_target_i;  // plan_i index of target joint 0 (CS_TARGET_I_SLOTS ivec4 per joint)
 mat4 g_target_ancestor;
 
 mat4 target_world(int j) { return tw_get(j); }
 
 mat4 parent_world(int j) {
-  const int p = plan_i[g_target_i + 2 * j].x;
+  const int p = plan_i[g_target_i + CS_TARGET_I_SLOTS * j].x;
   return p >= 0 ? tw_get(p) : g_target_ancestor;
 }
 
@@ -180,12 +183,12 @@ mat4 out_matrix(int j) { return trs_matrix(lt[j], lr[j], ls[j]); }
 // refresh_below(): every descendant of `from` (preorder interval) that the rest of the frame reads
 // (the late flag: RetargetPlan::target_world_late), parents first.
 void refresh_below(int from) {
-  const ivec4 a = plan_i[g_target_i + 2 * from];
-  const ivec4 b = plan_i[g_target_i + 2 * from + 1];
+  const ivec4 a = plan_i[g_target_i + CS_TARGET_I_SLOTS * from];
+  const ivec4 b = plan_i[g_target_i + CS_TARGET_I_SLOTS * from + 1];
   const int pre = a.w, pre_end = b.x, last = b.y;
   for (int j = from + 1; j <= last; ++j) {
-    const ivec4 aj = plan_i[g_target_i + 2 * j];
-    if (aj.w <= pre || aj.w > pre_end || plan_i[g_target_i + 2 * j + 1].z == 0) continue;
+    const ivec4 aj = plan_i[g_target_i + CS_TARGET_I_SLOTS * j];
+    if (aj.w <= pre || aj.w > pre_end || plan_i[g_target_i + CS_TARGET_I_SLOTS * j + 1].z == 0) continue;
     tw3[j] = mat4x3(affine_mul(tw_get(aj.x), out_matrix(j)));
   }
 }
@@ -198,9 +201,9 @@ void write_out(int j, vec3 t, vec4 r, vec3 s) {
 
 void follow_controls(int control_i, int control_f, int control_count) {
   for (int c = 0; c < control_count; ++c) {
-    const ivec4 ci = plan_i[control_i + c];
+    const ivec4 ci = plan_i[control_i + CS_CONTROL_I_SLOTS * c];
     const int joint = ci.x, limb = ci.y;
-    const int f = control_f + 4 * c;
+    const int f = control_f + CS_CONTROL_F_SLOTS * c;
     const mat4 rest_relative = mat4(plan_f[f], plan_f[f + 1], plan_f[f + 2], plan_f[f + 3]);
     const mat4 want = affine_mul(target_world(limb), rest_relative);
     const mat4 pw = parent_world(joint);
@@ -220,29 +223,29 @@ void main() {
   int lo = 0, hi = pc.job_count - 1;
   while (lo < hi) {
     const int mid = (lo + hi + 1) >> 1;
-    if (jobs[2 * mid].w <= group) lo = mid;
+    if (jobs[CS_JOB_SLOTS * mid].w <= group) lo = mid;
     else hi = mid - 1;
   }
-  const ivec4 job = jobs[2 * lo];
-  const ivec4 job2 = jobs[2 * lo + 1];
+  const ivec4 job = jobs[CS_JOB_SLOTS * lo];
+  const ivec4 job2 = jobs[CS_JOB_SLOTS * lo + 1];
   // Lanes past the job's last frame evaluate its last frame and write nothing, so every lane runs
   // the same loops.
   const int own_frame = (group - job.w) * int(gl_WorkGroupSize.x) + int(gl_LocalInvocationID.x);
   const bool writes = own_frame < job2.x;
   const int frame = min(own_frame, job2.x - 1);
 
-  // Plan header (see PlanWriter in retargeter.cpp).
+  // Plan header (shaders/plan_layout.h).
   const int header = job.x;
-  const ivec4 h0 = plan_i[header];      // source joints, target joints, target pelvis, source pelvis
-  const ivec4 h1 = plan_i[header + 1];  // flags, chain count, control count, source feet count
-  const ivec4 h2 = plan_i[header + 2];  // target feet count, float header, source joints (i), target joints (i)
-  const ivec4 h3 = plan_i[header + 3];  // chains (i), controls (i), ik joints (i), source feet (i)
-  const ivec4 h4 = plan_i[header + 4];  // target feet (i), source joints (f), target joints (f), chains (f)
-  const ivec4 h5 = plan_i[header + 5];  // controls (f)
+  const ivec4 h0 = plan_i[header + CS_H_COUNTS];
+  const ivec4 h1 = plan_i[header + CS_H_SIZES];
+  const ivec4 h2 = plan_i[header + CS_H_BASE0];
+  const ivec4 h3 = plan_i[header + CS_H_BASE1];
+  const ivec4 h4 = plan_i[header + CS_H_BASE2];
+  const ivec4 h5 = plan_i[header + CS_H_BASE3];
   const int ns = h0.x, nt = h0.y, target_pelvis = h0.z, source_pelvis = h0.w;
-  const bool same_rig = (h1.x & 1) != 0;
-  const bool in_place = (h1.x & 2) != 0;
-  const bool foot_contact = (h1.x & 4) != 0;
+  const bool same_rig = (h1.x & CS_FLAG_SAME_RIG) != 0;
+  const bool in_place = (h1.x & CS_FLAG_IN_PLACE) != 0;
+  const bool foot_contact = (h1.x & CS_FLAG_FOOT_CONTACT) != 0;
   const int chain_count = h1.y, control_count = h1.z, source_feet_count = h1.w;
   const int target_feet_count = h2.x, fh = h2.y, source_i = h2.z;
   g_target_i = h2.w;
@@ -251,14 +254,15 @@ void main() {
   const int target_feet_i = h4.x, source_f = h4.y, chain_f = h4.w;
   const int control_f = h5.x;
 
-  const vec4 M = plan_f[fh];
-  const vec4 f1 = plan_f[fh + 1];  // source origin, height ratio
-  const vec4 f2 = plan_f[fh + 2];  // target origin, pelvis ratio
-  const vec4 f3 = plan_f[fh + 3];  // source pelvis rest, source floor
-  const vec4 f4 = plan_f[fh + 4];  // target pelvis rest, target floor
-  const vec4 f5 = plan_f[fh + 5];  // source up, horizontal scale
-  const vec4 f6 = plan_f[fh + 6];  // target up, vertical scale
-  g_target_ancestor = mat4(plan_f[fh + 7], plan_f[fh + 8], plan_f[fh + 9], plan_f[fh + 10]);
+  const vec4 M = plan_f[fh + CS_F_SOURCE_TO_TARGET];
+  const vec4 f1 = plan_f[fh + CS_F_SOURCE_ORIGIN];
+  const vec4 f2 = plan_f[fh + CS_F_TARGET_ORIGIN];
+  const vec4 f3 = plan_f[fh + CS_F_SOURCE_PELVIS];
+  const vec4 f4 = plan_f[fh + CS_F_TARGET_PELVIS];
+  const vec4 f5 = plan_f[fh + CS_F_SOURCE_UP];
+  const vec4 f6 = plan_f[fh + CS_F_TARGET_UP];
+  const int fa0 = fh + CS_F_TARGET_ANCESTOR;
+  g_target_ancestor = mat4(plan_f[fa0], plan_f[fa0 + 1], plan_f[fa0 + 2], plan_f[fa0 + 3]);
   const vec3 source_origin = f1.xyz, target_origin = f2.xyz;
   const float height_ratio = f1.w, pelvis_ratio = f2.w;
   const vec3 source_pelvis_rest = f3.xyz, target_pelvis_rest = f4.xyz;
@@ -266,29 +270,29 @@ void main() {
   const vec3 source_up = f5.xyz, target_up = f6.xyz;
   const float horizontal_scale = f5.w, vertical_scale = f6.w;
 
-  const int src = job.y * 3 + frame * ns * 3;
+  const int src = job.y * CS_TRANSFORM_SLOTS + frame * ns * CS_TRANSFORM_SLOTS;
 
   // Source FK.
   const mat4 source_anc = source_ancestor[job2.y + frame];
   for (int j = 0; j < ns; ++j) {
-    const int p = plan_i[source_i + j].x;
-    const int o = src + 3 * j;
+    const int p = plan_i[source_i + CS_SOURCE_I_SLOTS * j].x;
+    const int o = src + CS_TRANSFORM_SLOTS * j;
     const mat4 local = trs_matrix(source_local[o].xyz, source_local[o + 1], source_local[o + 2].xyz);
     sw3[j] = mat4x3(affine_mul(p >= 0 ? sw_get(p) : source_anc, local));
   }
 
   // Imitation with target FK; the root (pelvis translation) first.
   for (int j = 0; j < nt; ++j) {
-    const int tf = target_f + 5 * j;
+    const int tf = target_f + CS_TARGET_F_SLOTS * j;
     vec3 t = plan_f[tf].xyz;
     vec4 r = plan_f[tf + 1];
     const vec3 s = plan_f[tf + 2].xyz;
-    const ivec4 ti = plan_i[g_target_i + 2 * j];  // parent, driver, chord_to, preorder
+    const ivec4 ti = plan_i[g_target_i + CS_TARGET_I_SLOTS * j];  // parent, driver, chord_to, preorder
     const mat4 pw = ti.x >= 0 ? tw_get(ti.x) : g_target_ancestor;
     const int d = ti.y;
     if (d >= 0) {
       const mat4 swd = sw_get(d);
-      const vec4 sf = plan_f[source_f + 2 * d];  // bind inverse
+      const vec4 sf = plan_f[source_f + CS_SOURCE_F_SLOTS * d];  // bind inverse
       vec4 delta = qmul(rot_of(swd), sf);
       const int c = ti.z;
       if (c >= 0) {
@@ -297,9 +301,9 @@ void main() {
       }
       const vec4 world_rotation = qmul(qmul(M, delta), plan_f[tf + 4]);
       r = qnormalize(qmul(qinv(rot_of(pw)), world_rotation));
-      const int sp = plan_i[source_i + d].x;
+      const int sp = plan_i[source_i + CS_SOURCE_I_SLOTS * d].x;
       if (same_rig && sp >= 0) {
-        const vec3 offset = source_local[src + 3 * d].xyz - plan_f[source_f + 2 * d + 1].xyz;
+        const vec3 offset = source_local[src + CS_TRANSFORM_SLOTS * d].xyz - plan_f[source_f + CS_SOURCE_F_SLOTS * d + 1].xyz;
         const vec3 world_offset = mat3(sw_get(sp)) * offset;
         t += inverse(mat3(pw)) * (qrot(M, world_offset) * height_ratio);
       }
@@ -334,33 +338,34 @@ void main() {
     refresh_below(target_pelvis);
   }
 
-  // Chain-goal scaling and FABRIK, chains in hierarchy order (only the chains IK is on for).
+  // Chain-goal scaling and FABRIK, chains in hierarchy order (those whose solve flag is set).
   vec3 points[kMaxChainNodes];
   float lengths[kMaxChainNodes];
   for (int ci = 0; ci < chain_count; ++ci) {
-    const ivec4 ca = plan_i[chain_i + 2 * ci];      // first (into ik joints), count, source root, source end
-    const ivec4 cb = plan_i[chain_i + 2 * ci + 1];  // virtual-end control, iterations, anchor (0 rel, 1 world, 2 floor)
-    const vec4 fa = plan_f[chain_f + 2 * ci];       // length ratio, source end rest height, target end rest height, d
-    const vec4 fb = plan_f[chain_f + 2 * ci + 1];   // tolerance
+    const ivec4 ca = plan_i[chain_i + CS_CHAIN_I_SLOTS * ci];      // first (into ik joints), count, source root, source end
+    const ivec4 cb = plan_i[chain_i + CS_CHAIN_I_SLOTS * ci + 1];  // virtual-end control, iterations, anchor, solve
+    if (cb.w == 0) continue;
+    const vec4 fa = plan_f[chain_f + CS_CHAIN_F_SLOTS * ci];       // length ratio, source end rest height, target end rest height, d
+    const vec4 fb = plan_f[chain_f + CS_CHAIN_F_SLOTS * ci + 1];   // tolerance
     const int first = ca.x, n = ca.y;
     const int virtual_control = cb.x, iterations = cb.y, anchor = cb.z;
     mat4 virtual_rest_relative = mat4(1.0);
     int virtual_limb = -1;
     if (virtual_control >= 0) {
-      virtual_limb = plan_i[control_i + virtual_control].y;
-      const int f = control_f + 4 * virtual_control;
+      virtual_limb = plan_i[control_i + CS_CONTROL_I_SLOTS * virtual_control].y;
+      const int f = control_f + CS_CONTROL_F_SLOTS * virtual_control;
       virtual_rest_relative = mat4(plan_f[f], plan_f[f + 1], plan_f[f + 2], plan_f[f + 3]);
     }
     const vec3 rt = pos_of(target_world(packed_int(ik_joint_i, first)));
     const vec3 ts = pos_of(sw_get(ca.w)), rs = pos_of(sw_get(ca.z));
     const float k = 1.0 + fa.w * (fa.x - 1.0);
     vec3 goal;
-    if (anchor == 1) {
+    if (anchor == CS_ANCHOR_WORLD) {
       const vec3 world_goal = target_origin + (qrot(M, ts - source_origin)) * height_ratio;
       goal = rt + (world_goal - rt) * k;
     } else {
       goal = rt + (qrot(M, ts - rs)) * (height_ratio * k);
-      if (anchor == 2) {
+      if (anchor == CS_ANCHOR_FLOOR) {
         const float source_above = dot(ts, source_up) - source_floor - fa.y;
         const float above = fa.z + source_above * pelvis_ratio * vertical_scale;
         goal += target_up * (target_floor + above - dot(goal, target_up));
@@ -423,10 +428,10 @@ void main() {
   follow_controls(control_i, control_f, control_count);
 
   if (!writes) return;
-  const int o = job.z * 3 + frame * nt * 3;
+  const int o = job.z * CS_TRANSFORM_SLOTS + frame * nt * CS_TRANSFORM_SLOTS;
   for (int j = 0; j < nt; ++j) {
-    out_local[o + 3 * j] = vec4(lt[j], 0.0);
-    out_local[o + 3 * j + 1] = lr[j];
-    out_local[o + 3 * j + 2] = vec4(ls[j], 0.0);
+    out_local[o + CS_TRANSFORM_SLOTS * j] = vec4(lt[j], 0.0);
+    out_local[o + CS_TRANSFORM_SLOTS * j + 1] = lr[j];
+    out_local[o + CS_TRANSFORM_SLOTS * j + 2] = vec4(ls[j], 0.0);
   }
 }

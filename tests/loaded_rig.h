@@ -25,7 +25,7 @@ inline std::unique_ptr<Loaded> load(const std::string& file, const std::string& 
     l->reference = io::load_character(std::string(CHAINSHIFT_TEST_DATA_DIR) + "/" + reference).take();
     ao.reference = &l->reference.skeleton;
   }
-  l->rig = make_rig(l->character, ao);
+  l->rig = make_rig(l->character, ao).take();
   return l;
 }
 

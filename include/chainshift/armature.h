@@ -6,6 +6,7 @@
 #include <vector>
 
 #include "chainshift/character.h"
+#include "chainshift/error.h"
 
 namespace chainshift {
 
@@ -59,12 +60,12 @@ struct ArmatureOptions {
 };
 
 // Recomputes what follows from the chains' joint lists (parent_chain, length, pelvis) after they
-// were edited, and sorts them into hierarchy order. Throws Error when a chain is empty, a joint is in
-// two chains, or two chains share a name.
-void finalize_chains(const Skeleton& skeleton, Armature& armature, const std::string& source);
+// were edited, and sorts them into hierarchy order. Errors: a chain is empty, a joint is in two
+// chains, or two chains share a name.
+Status finalize_chains(const Skeleton& skeleton, Armature& armature, const std::string& source);
 
-// Builds the chains. Throws Error (naming `character.path`) when the edits name unknown joints or a
-// hand chain's root is not an ancestor of its end.
-Armature build_armature(const Character& character, const ArmatureOptions& options = {});
+// Builds the chains. Errors (naming `character.path`): the edits name unknown joints, or a hand
+// chain's root is not an ancestor of its end.
+Result<Armature> build_armature(const Character& character, const ArmatureOptions& options = {});
 
 }  // namespace chainshift

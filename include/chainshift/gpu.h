@@ -3,7 +3,7 @@
 // submission.
 //
 // Flow: Context (own instance/device, or a host's) --> VulkanRetargeter(context)
-//       add_plan(plan, settings) uploads the plan tables once --> run(jobs) --> one DenseClip per job,
+//       add_plan(plan) uploads the plan tables once --> run(jobs) --> one DenseClip per job,
 //       equal to retarget_clip() on the same frames (1e-4 of height, 1e-3 rad; float32 on both).
 //
 // What runs on the GPU: the whole per-frame routine of retarget_frame() (source FK, root transfer,
@@ -21,6 +21,7 @@
 
 #include <vulkan/vulkan.h>
 
+#include "chainshift/device.h"
 #include "chainshift/error.h"
 #include "chainshift/retarget.h"
 
@@ -139,34 +140,38 @@ struct RunStats {
 };
 
 // The batched retargeter. Holds its pipeline (created and warmed once), the uploaded plan tables and
-// persistently mapped batch buffers that grow as needed. Not thread-safe; one run at a time.
+// persistently mapped batch buffers that grow as needed. Not thread-safe; one run at a time. Every
+// fallible function returns a Result (a Vulkan failure: ErrorCode::kVulkan with its VkResult).
 class VulkanRetargeter {
  public:
   // Creates the compute pipeline (through the context's pipeline cache) and warms it with one empty
-  // dispatch. `context` must outlive the retargeter. Throws Error on Vulkan failures.
-  explicit VulkanRetargeter(Context& context, RetargeterOptions options = {});
-  ~VulkanRetargeter();
+  // dispatch. `context` must outlive the retargeter.
+  static Result<VulkanRetargeter> create(Context& context, RetargeterOptions options = {});
+  VulkanRetargeter(VulkanRetargeter&&) noexcept;
+  VulkanRetargeter& operator=(VulkanRetargeter&&) noexcept;
   VulkanRetargeter(const VulkanRetargeter&) = delete;
   VulkanRetargeter& operator=(const VulkanRetargeter&) = delete;
+  ~VulkanRetargeter();
 
-  // Copies the plan and resolves `settings` per chain (IK mode, solver, iterations, tolerance, d,
-  // anchor; root-motion options) exactly as retarget_frame() does; uploads the tables. Returns the
-  // plan's index for Job::plan. A plan the shader cannot run (a CCD or Jacobian chain with IK on, an
-  // IK chain longer than 32 nodes, a character over 128 joints, a loop budget over lavapipe's
-  // per-invocation limit) is kept for the CPU: on_gpu() is false and the log says why.
-  int add_plan(const RetargetPlan& plan, const RetargetSettings& settings);
+  // Copies the plan and uploads its tables as they are (shaders/plan_layout.h): every setting comes
+  // resolved in the plan (apply_settings), so a plan whose settings change is added again. Returns
+  // the plan's index for Job::plan. Errors: a plan that fails validate(). A plan the kernel cannot
+  // run (a CCD or Jacobian chain that solves, an IK chain longer than 32 nodes, a character over
+  // 128 joints, a loop budget over lavapipe's per-invocation limit) is kept for the CPU: on_gpu()
+  // is false and the log says why.
+  Result<int> add_plan(const RetargetPlan& plan);
   // Forgets every plan (indices start at 0 again) and their tables; a long bake calls it between
   // batches so the tables do not grow without bound. An error while a staged batch awaits collect().
-  void clear_plans();
+  Status clear_plans();
   int plan_count() const;
-  bool on_gpu(int plan) const;
+  bool on_gpu(int plan) const;                         // false for an unknown plan
   const std::string& fallback_reason(int plan) const;  // empty when on_gpu
 
   // Runs every job (GPU jobs in one submission when the buffers allow, CPU-fallback jobs on the
   // host) and returns one DenseClip per job, in job order: frame_count frames of plan.target_joints
-  // local transforms at the source's times, ancestor_world = the target's W_anc. Throws Error for an
-  // invalid job (unknown plan, null source, wrong joint count, frames out of range) before any work.
-  std::vector<DenseClip> run(const std::vector<Job>& jobs);
+  // local transforms at the source's times, ancestor_world = the target's W_anc. Errors: an invalid
+  // job (unknown plan, null source, wrong joint count, frames out of range), found before any work.
+  Result<std::vector<DenseClip>> run(const std::vector<Job>& jobs);
 
   // The same work recorded into a host's command buffer (embedding in a renderer's frame):
   //   stage(jobs)  validates the jobs and uploads plans, job table and source frames;
@@ -177,15 +182,15 @@ class VulkanRetargeter {
   //                the CPU-fallback jobs).
   // One staged batch at a time: stage() and run() are errors until collect(). A batch larger than one
   // submission's buffers allow is an Error here (run() splits it).
-  void stage(const std::vector<Job>& jobs);
-  void record(VkCommandBuffer command_buffer) const;
-  std::vector<DenseClip> collect();
+  Status stage(const std::vector<Job>& jobs);
+  Status record(VkCommandBuffer command_buffer) const;
+  Result<std::vector<DenseClip>> collect();
   // The same with the outputs written straight into a host's buffer (a renderer's pose buffer), no
   // read-back: collect() then returns nothing. Every job must run on the GPU (an Error otherwise).
   // record() ends with a barrier from the compute writes to every later command and host reads.
-  void stage(const std::vector<Job>& jobs, const HostOutput& output);
+  Status stage(const std::vector<Job>& jobs, const HostOutput& output);
   // Bytes the outputs of `jobs` take in a HostOutput (layout there).
-  VkDeviceSize output_bytes(const std::vector<Job>& jobs) const;
+  Result<VkDeviceSize> output_bytes(const std::vector<Job>& jobs) const;
 
   const RunStats& last_run() const;
   // Everything said through the log (fallback reasons) since the last clear_plans(), oldest first.
@@ -194,7 +199,13 @@ class VulkanRetargeter {
   struct Impl;
 
  private:
+  explicit VulkanRetargeter(std::unique_ptr<Impl> impl);
   std::unique_ptr<Impl> impl_;
 };
+
+// The device for DeviceOptions::choice (see chainshift/device.h): cpu, gpu (an Error when no
+// Vulkan device works) or auto (a hardware GPU, else the CPU, saying why), with the pipeline cache
+// at options.pipeline_cache_path.
+Result<std::unique_ptr<Device>> open_device(const DeviceOptions& options);
 
 }  // namespace chainshift::gpu

@@ -20,8 +20,9 @@ struct Rig {
   CanonicalFrame frame;
 };
 
-// Builds chains and the canonical frame. `character` must outlive the Rig.
-Rig make_rig(const Character& character, const ArmatureOptions& armature = {}, const CanonicalOptions& canonical = {});
+// Builds chains and the canonical frame. `character` must outlive the Rig. Errors: those of
+// build_armature.
+Result<Rig> make_rig(const Character& character, const ArmatureOptions& armature = {}, const CanonicalOptions& canonical = {});
 
 struct MatchWeights {
   float root = 1.0f;
@@ -42,8 +43,8 @@ struct MatchWeights {
   float min_score = 2.6f;
 };
 
-// Parses "root=1,end=1,dir=1,median=1,length=1,name=0.1,min=2" (any subset). Throws Error on bad input.
-MatchWeights parse_weights(const std::string& text, MatchWeights base = {});
+// Parses "root=1,end=1,dir=1,median=1,length=1,name=0.1,min=2" (any subset). Errors: bad input.
+Result<MatchWeights> parse_weights(const std::string& text, MatchWeights base = {});
 
 // Canonical-frame features of one chain (units of character height).
 struct ChainFeatures {

@@ -4,6 +4,7 @@
 #include <string>
 #include <vector>
 
+#include "chainshift/error.h"
 #include "chainshift/matching.h"
 
 namespace chainshift {
@@ -26,8 +27,9 @@ struct DirectionReport {
 
 // The angle between the source's and the target's segment directions, each in its own canonical
 // frame, over every frame. `source_world` / `target_world` are per-frame world transforms
-// (frame * joints + joint). Labels whose joints are missing throw Error.
-DirectionReport limb_direction_errors(const Rig& source, const std::vector<glm::mat4>& source_world,
+// (frame * joints + joint). Errors: labels whose joints are missing, world arrays shorter than
+// `frames` frames.
+Result<DirectionReport> limb_direction_errors(const Rig& source, const std::vector<glm::mat4>& source_world,
                                       const std::vector<SegmentLabel>& source_labels, const Rig& target,
                                       const std::vector<glm::mat4>& target_world,
                                       const std::vector<SegmentLabel>& target_labels, int frames);

@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "chainshift/clip.h"
+#include "chainshift/error.h"
 #include "chainshift/ik.h"
 #include "chainshift/matching.h"
 
@@ -120,6 +121,15 @@ struct RetargetPlan {
     // moves the target's by the source's change from rest, scaled like the pelvis).
     float source_end_rest_height = 0.0f, target_end_rest_height = 0.0f;
     bool virtual_end = false;
+    int virtual_control = -1;  // the control (index into controls) whose joint is the virtual end, or -1
+
+    // Resolved from the ChainSettings by apply_settings(): what a frame executes.
+    bool solve = false;  // IK on (IkMode::kAuto: a leg, except between two files of one rig)
+    Solver solver = Solver::kFabrik;
+    int iterations = 16;
+    float tolerance = 1e-4f;
+    float d = 1.0f;
+    Anchor anchor = Anchor::kRelative;  // never kAuto
   };
   std::vector<IkChain> ik_chains;
   std::vector<int> ik_joints;
@@ -131,14 +141,23 @@ struct RetargetPlan {
   };
   std::vector<Control> controls;
 
+  // Root motion and foot contact, resolved from RootMotionSettings by apply_settings().
+  struct RootRules {
+    bool foot_contact = false;  // the setting, and not one rig in two files, and feet on both sides
+    bool in_place = false;
+    float horizontal_scale = 1.0f, vertical_scale = 1.0f;
+  };
+  RootRules root_rules;
+
   std::vector<std::string> notes;
 
   // Tables for the CPU evaluation, derived by compile_plan from the fields above (a plan whose
   // parents, drivers, chords, feet, IK chains or controls are edited afterwards must refill them).
-  // Per target joint: one past the last joint of its subtree. When target_depth_first (every
-  // subtree is contiguous, as the readers store them), a joint's descendants are exactly
-  // [j + 1, target_subtree_end[j]); otherwise the CPU walks the ancestors.
-  std::vector<int> target_subtree_end;
+  // Per target joint: its subtrees in preorder. A joint k > j is below j exactly when
+  // target_preorder[j] < target_preorder[k] <= target_preorder_end[j], and every such k is at most
+  // target_subtree_last[j] (the largest index in j's subtree). When target_depth_first (every
+  // subtree is contiguous, as the readers store them), j's descendants are [j + 1, last].
+  std::vector<int> target_preorder, target_preorder_end, target_subtree_last;
   bool target_depth_first = false;
   std::vector<glm::mat4> target_rest_matrix;        // target_rest_local[j].matrix()
   std::vector<int> source_fk_joints;                // source joints a frame reads, ancestors included, ascending
@@ -153,9 +172,21 @@ struct RetargetPlan {
   std::vector<std::uint8_t> target_world_late;
 };
 
-// Compiles the plan. Throws Error when the mapping does not fit the rigs.
-RetargetPlan compile_plan(const Rig& source, const Rig& target, const ChainMapping& mapping,
-                          const RetargetSettings& settings, const Clip* source_clip = nullptr);
+// Compiles the plan, with `settings` applied (apply_settings) and validated (validate). Errors: a
+// mapping that does not fit the rigs.
+Result<RetargetPlan> compile_plan(const Rig& source, const Rig& target, const ChainMapping& mapping,
+                                  const RetargetSettings& settings, const Clip* source_clip = nullptr);
+
+// Resolves the per-frame settings into the plan (each IK chain's solve flag, solver, iterations,
+// tolerance, d and anchor; the root rules), without recompiling: a real-time host calls it when a
+// user changes d, IK on/off, the solver or root motion. Settings that shape the plan itself (rest
+// alignment, floor mode, fps) take a new compile_plan.
+void apply_settings(RetargetPlan& plan, const RetargetSettings& settings);
+
+// Checks every table of the plan against its counts and ranges (what the CPU evaluation and the GPU
+// kernel index without checking). compile_plan's plans pass; a plan edited afterwards is checked
+// here before use (retarget_clip and the GPU backend do it themselves). Error code kInvalidPlan.
+Status validate(const RetargetPlan& plan);
 
 // Scratch memory for one thread: allocate once, reuse for every frame.
 struct FrameScratch {
@@ -166,15 +197,15 @@ struct FrameScratch {
   void reserve(const RetargetPlan& plan);
 };
 
-// One frame: source local pose (+ its ancestor world) -> target local pose. No allocation once
-// `scratch` is reserved. `settings` may change between calls (d, IK on/off, solver, iterations,
-// root motion) without recompiling the plan.
-void retarget_frame(const RetargetPlan& plan, const RetargetSettings& settings, std::span<const Transform> source_local,
-                    const glm::mat4& source_ancestor, std::span<Transform> target_local, FrameScratch& scratch);
+// One frame: source local pose (+ its ancestor world) -> target local pose, with the settings the
+// plan holds (apply_settings). No allocation once `scratch` is reserved for this plan. Checks the
+// span sizes and the scratch (error kInvalidArgument); the plan itself is trusted (validate()).
+Status retarget_frame(const RetargetPlan& plan, std::span<const Transform> source_local, const glm::mat4& source_ancestor,
+                      std::span<Transform> target_local, FrameScratch& scratch);
 
 // Every frame of a dense source clip, on `threads` threads (0 = all cores). Returns the target's
-// dense clip at the same times.
-DenseClip retarget_clip(const RetargetPlan& plan, const RetargetSettings& settings, const DenseClip& source, int threads = 0);
+// dense clip at the same times. Errors: an invalid plan, a clip whose joints or arrays do not fit.
+Result<DenseClip> retarget_clip(const RetargetPlan& plan, const DenseClip& source, int threads = 0);
 
 // The source floor for a clip under FloorMode::kClip: the 5th percentile of its lowest joint.
 float clip_floor(const Skeleton& source, const Clip& clip, const glm::vec3& up);

@@ -188,7 +188,7 @@ PreparedJob prepare_job(BakeContext& ctx, const Job& job) {
     throw Error(a.settings + ": settings name unknown target chain '" + name + "' (target " + job.target + ")");
   const ChainMapping mapping = match_chains(s, t);
   for (const Clip& clip : source.clips)
-    p.clips.push_back(prepare_clip(s, t, mapping, ctx.settings, source.skeleton, clip, job.source, job.target));
+    p.clips.push_back(prepare_clip(s, t, mapping, ctx.settings, clip, job.source, job.target).take());
   return p;
 }
 
@@ -330,7 +330,7 @@ void run_bake(const BakeArgs& a) {
   int workers = a.jobs > 0 ? a.jobs : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
   workers = std::max(1, std::min(workers, static_cast<int>(mine.size())));
   ctx.clip_threads = workers > 1 ? 1 : 0;  // parallel jobs: one thread per job; a single job: all cores
-  const std::unique_ptr<Device> device = Device::open(a.device);
+  const std::unique_ptr<Device> device = open_device(a.device);
   std::printf("bake: %zu job%s on %s\n", mine.size(), mine.size() == 1 ? "" : "s", device->description().c_str());
   std::fflush(stdout);
   std::set<std::string> device_notes;
@@ -374,8 +374,8 @@ void run_bake(const BakeArgs& a) {
       try {
         PreparedJob p = prepare_job(ctx, mine[i]);
         std::vector<DeviceWork> work;
-        append_work(p.clips, ctx.settings, &work);
-        p.results = device->run(work, ctx.clip_threads, nullptr);
+        append_work(p.clips, &work);
+        p.results = device->run(work, ctx.clip_threads, nullptr).take();
         write_job(ctx, mine[i], p, results[i]);
         results[i].ok = true;
       } catch (const std::exception& e) {
@@ -397,10 +397,10 @@ void run_bake(const BakeArgs& a) {
       });
       std::vector<DeviceWork> work;
       for (auto& p : prepared)
-        if (p) append_work(p->clips, ctx.settings, &work);
+        if (p) append_work(p->clips, &work);
       try {
         std::vector<std::string> notes;
-        std::vector<DenseClip> out = device->run(work, 0, &notes);
+        std::vector<DenseClip> out = device->run(work, 0, &notes).take();
         for (const auto& n : notes) device_notes.insert(n);
         size_t k = 0;
         for (auto& p : prepared)
@@ -414,9 +414,9 @@ void run_bake(const BakeArgs& a) {
           if (!p) continue;
           try {
             std::vector<DeviceWork> own;
-            append_work(p->clips, ctx.settings, &own);
+            append_work(p->clips, &own);
             std::vector<std::string> notes;
-            p->results = device->run(own, 0, &notes);
+            p->results = device->run(own, 0, &notes).take();
             for (const auto& n : notes) device_notes.insert(n);
           } catch (const std::exception& e) {
             fail(i, e);

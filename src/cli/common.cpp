@@ -118,14 +118,11 @@ CLI::Validator axis_value() {
 CLI::Validator weights_value() {
   return CLI::Validator(
       [](std::string& text) -> std::string {
-        try {
-          parse_weights(text);
-          return "";
-        } catch (const Error& e) {
-          std::string m = e.what();
-          const std::string prefix = "--weights: ";
-          return m.rfind(prefix, 0) == 0 ? m.substr(prefix.size()) : m;
-        }
+        const Result<MatchWeights> w = parse_weights(text);
+        if (w) return "";
+        std::string m = w.error().what();
+        const std::string prefix = "--weights: ";
+        return m.rfind(prefix, 0) == 0 ? m.substr(prefix.size()) : m;
       },
       "KEY=VALUE,...");
 }

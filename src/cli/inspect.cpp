@@ -39,7 +39,7 @@ void run_inspect(const InspectOptions& o) {
   const std::string units = ch.format == FileFormat::kGltf ? "metres" : "file units (BVH states none)";
   int end_sites = 0;
   for (auto e : s.end_site) end_sites += e;
-  const Armature arm = build_armature(ch);
+  const Armature arm = build_armature(ch).take();
   const CanonicalFrame frame = canonical_frame(s, arm);
   auto chain_joints = [&](const Chain& c) {
     std::vector<std::string> names;

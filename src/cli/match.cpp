@@ -34,7 +34,7 @@ void run_match(const MatchArgs& a) {
   std::shared_ptr<Character> sref, tref;
   const Rig s = a.source_rig.build(source, sref);
   const Rig t = a.target_rig.build(target, tref);
-  const MatchWeights w = parse_weights(a.weights);
+  const MatchWeights w = parse_weights(a.weights).take();
   const ChainMapping m = match_chains(s, t, w);
   if (!a.output.empty()) io::write_mapping(a.output, a.source, s, a.target, t, m).take();
   if (a.json) {

@@ -82,7 +82,7 @@ void run_retarget(const RetargetArgs& a) {
   Rig s = a.source_rig.build(source, source_reference);
   Rig t = a.target_rig.build(target, target_reference);
   const ChainMapping mapping =
-      a.mapping.empty() ? match_chains(s, t, parse_weights(a.weights)) : io::read_mapping(a.mapping, s, t).take();
+      a.mapping.empty() ? match_chains(s, t, parse_weights(a.weights).take()) : io::read_mapping(a.mapping, s, t).take();
   // Only now are the target's chains final (a mapping file may redefine them).
   for (const std::string& name : io::settings_chains_unknown_to(settings, t)) {
     std::string known;
@@ -120,18 +120,18 @@ void run_retarget(const RetargetArgs& a) {
 
   // Plans and source frames of every clip, then one run on the device (on the GPU: one batch).
   const auto start = std::chrono::steady_clock::now();
-  const std::unique_ptr<Device> device = Device::open(a.device);
+  const std::unique_ptr<Device> device = open_device(a.device);
   const double device_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
   std::vector<ClipWork> prepared;
   for (const Clip* clip : clips) {
-    prepared.push_back(prepare_clip(s, t, mapping, settings, source.skeleton, *clip, a.source, a.target));
+    prepared.push_back(prepare_clip(s, t, mapping, settings, *clip, a.source, a.target).take());
     for (const auto& n : prepared.back().plan.notes) note(n);
   }
   std::vector<DeviceWork> work;
-  append_work(prepared, settings, &work);
+  append_work(prepared, &work);
   const auto run_start = std::chrono::steady_clock::now();
   std::vector<std::string> device_notes;
-  std::vector<DenseClip> results_frames = device->run(work, a.threads, &device_notes);
+  std::vector<DenseClip> results_frames = device->run(work, a.threads, &device_notes).take();
   const double run_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - run_start).count();
   for (const auto& n : device_notes) note(n);
 

@@ -44,7 +44,7 @@ Rig RigArgs::build(const Character& character, std::shared_ptr<Character>& refer
     if (!co.forward) throw UsageError("--forward: '" + forward + "' is not an axis (use +X, -Y, +Z, ...)");
   }
   if (units > 0.0f) co.units = units;
-  return make_rig(character, ao, co);
+  return make_rig(character, ao, co).take();
 }
 
 }  // namespace chainshift::cli

@@ -182,7 +182,9 @@ void detect_control_joints(const Character& ch, const std::vector<int>& root_cha
 
 }  // namespace
 
-void finalize_chains(const Skeleton& s, Armature& arm, const std::string& source) {
+namespace {
+
+void finalize(const Skeleton& s, Armature& arm, const std::string& source) {
   if (arm.chains.empty()) throw Error(source + ": armature has no chains");
   std::stable_sort(arm.chains.begin(), arm.chains.end(), [](const Chain& a, const Chain& b) {
     return !a.joints.empty() && !b.joints.empty() && a.joints[0] < b.joints[0];
@@ -211,7 +213,7 @@ void finalize_chains(const Skeleton& s, Armature& arm, const std::string& source
   arm.pelvis = arm.chains[0].joints.back();
 }
 
-Armature build_armature(const Character& ch, const ArmatureOptions& opt) {
+Armature build(const Character& ch, const ArmatureOptions& opt) {
   const Skeleton& s = ch.skeleton;
   const int n = s.joint_count();
   const std::string& file = ch.path;
@@ -306,8 +308,27 @@ Armature build_armature(const Character& ch, const ArmatureOptions& opt) {
     if (c < 0) throw Error(file + ": armature edit: rename names unknown chain '" + from + "'");
     arm.chains[c].name = to;
   }
-  finalize_chains(s, arm, file);
+  finalize(s, arm, file);
   return arm;
+}
+
+}  // namespace
+
+Status finalize_chains(const Skeleton& skeleton, Armature& armature, const std::string& source) {
+  try {
+    finalize(skeleton, armature, source);
+    return ok_status();
+  } catch (const Error& e) {
+    return e;
+  }
+}
+
+Result<Armature> build_armature(const Character& character, const ArmatureOptions& options) {
+  try {
+    return build(character, options);
+  } catch (const Error& e) {
+    return e;
+  }
 }
 
 }  // namespace chainshift

@@ -11,7 +11,9 @@
 
 namespace chainshift {
 
-MatchWeights parse_weights(const std::string& text, MatchWeights w) {
+namespace {
+
+MatchWeights parse(const std::string& text, MatchWeights w) {
   std::stringstream ss(text);
   std::string item;
   while (std::getline(ss, item, ',')) {
@@ -39,10 +41,22 @@ MatchWeights parse_weights(const std::string& text, MatchWeights w) {
   return w;
 }
 
-Rig make_rig(const Character& character, const ArmatureOptions& armature, const CanonicalOptions& canonical) {
+}  // namespace
+
+Result<MatchWeights> parse_weights(const std::string& text, MatchWeights base) {
+  try {
+    return parse(text, base);
+  } catch (const Error& e) {
+    return e;
+  }
+}
+
+Result<Rig> make_rig(const Character& character, const ArmatureOptions& armature, const CanonicalOptions& canonical) {
   Rig rig;
   rig.skeleton = &character.skeleton;
-  rig.armature = build_armature(character, armature);
+  Result<Armature> built = build_armature(character, armature);
+  if (!built) return built.error();
+  rig.armature = std::move(built).value();
   rig.frame = canonical_frame(character.skeleton, rig.armature, canonical);
   return rig;
 }

@@ -22,9 +22,7 @@ std::pair<int, int> resolve(const Skeleton& s, const SegmentLabel& l) {
   return {a, b};
 }
 
-}  // namespace
-
-DirectionReport limb_direction_errors(const Rig& source, const std::vector<glm::mat4>& sw,
+DirectionReport direction_errors(const Rig& source, const std::vector<glm::mat4>& sw,
                                       const std::vector<SegmentLabel>& source_labels, const Rig& target,
                                       const std::vector<glm::mat4>& tw,
                                       const std::vector<SegmentLabel>& target_labels, int frames) {
@@ -57,6 +55,24 @@ DirectionReport limb_direction_errors(const Rig& source, const std::vector<glm::
   if (!all.empty()) report.mean_deg /= static_cast<float>(all.size());
   report.p95_deg = percentile(all, 0.95);
   return report;
+}
+
+}  // namespace
+
+Result<DirectionReport> limb_direction_errors(const Rig& source, const std::vector<glm::mat4>& sw,
+                                              const std::vector<SegmentLabel>& source_labels, const Rig& target,
+                                              const std::vector<glm::mat4>& tw, const std::vector<SegmentLabel>& target_labels,
+                                              int frames) {
+  const size_t need_s = static_cast<size_t>(std::max(frames, 0)) * static_cast<size_t>(source.skeleton->joint_count());
+  const size_t need_t = static_cast<size_t>(std::max(frames, 0)) * static_cast<size_t>(target.skeleton->joint_count());
+  if (sw.size() < need_s || tw.size() < need_t)
+    return Error("limb_direction_errors: world transforms for fewer than " + std::to_string(frames) + " frames",
+                 ErrorCode::kInvalidArgument);
+  try {
+    return direction_errors(source, sw, source_labels, target, tw, target_labels, frames);
+  } catch (const Error& e) {
+    return e;
+  }
 }
 
 }  // namespace chainshift

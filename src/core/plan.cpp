@@ -292,8 +292,48 @@ float clip_floor(const Skeleton& s, const Clip& clip, const glm::vec3& up) {
   return lows[k];
 }
 
-RetargetPlan compile_plan(const Rig& source, const Rig& target, const ChainMapping& mapping,
-                          const RetargetSettings& settings, const Clip* source_clip) {
+namespace {
+
+// Preorder numbers, preorder extents and the largest joint index of every subtree (iterative DFS:
+// no recursion depth limit).
+void fill_subtrees(RetargetPlan& plan) {
+  const std::vector<int>& parents = plan.target_parents;
+  const int n = static_cast<int>(parents.size());
+  std::vector<std::vector<int>> children(n);
+  std::vector<int> roots;
+  for (int j = 0; j < n; ++j) (parents[j] >= 0 ? children[parents[j]] : roots).push_back(j);
+  plan.target_preorder.assign(n, 0);
+  plan.target_preorder_end.assign(n, 0);
+  plan.target_subtree_last.assign(n, 0);
+  int counter = 0;
+  std::vector<std::pair<int, size_t>> stack;
+  for (int r : roots) {
+    stack.push_back({r, 0});
+    plan.target_preorder[r] = counter++;
+    while (!stack.empty()) {
+      auto& [j, next] = stack.back();
+      if (next < children[j].size()) {
+        const int c = children[j][next++];
+        plan.target_preorder[c] = counter++;
+        stack.push_back({c, 0});
+      } else {
+        const int done = j;
+        plan.target_preorder_end[done] = counter - 1;
+        int last = done;
+        for (int c : children[done]) last = std::max(last, plan.target_subtree_last[c]);
+        plan.target_subtree_last[done] = last;
+        stack.pop_back();
+      }
+    }
+  }
+  // Depth first: every joint's preorder number is its index (each subtree is [j, last]).
+  plan.target_depth_first = true;
+  for (int j = 0; j < n; ++j)
+    if (plan.target_preorder[j] != j) plan.target_depth_first = false;
+}
+
+RetargetPlan compile(const Rig& source, const Rig& target, const ChainMapping& mapping, const RetargetSettings& settings,
+                     const Clip* source_clip) {
   const Skeleton& ss = *source.skeleton;
   const Skeleton& ts = *target.skeleton;
   RetargetPlan plan;
@@ -319,7 +359,7 @@ RetargetPlan compile_plan(const Rig& source, const Rig& target, const ChainMappi
   plan.target_origin = target.frame.origin;
   if (mapping.pairs.size() != target.armature.chains.size())
     throw Error("mapping has " + std::to_string(mapping.pairs.size()) + " pairs for " +
-                std::to_string(target.armature.chains.size()) + " target chains");
+                std::to_string(target.armature.chains.size()) + " target chains", ErrorCode::kInvalidArgument);
 
   auto align = [&](const glm::vec3& target_dir_world, const glm::vec3& source_dir_world) {
     if (settings.alignment == RestAlignment::kNone) return glm::quat(1, 0, 0, 0);
@@ -483,20 +523,9 @@ RetargetPlan compile_plan(const Rig& source, const Rig& target, const ChainMappi
     plan.target_pelvis_parent_rest = w;
   }
 
-  // Tables for the CPU evaluation (see RetargetPlan): subtree ranges, rest matrices, the source
-  // joints a frame reads and the target joints whose world rotation a driven child reads.
-  plan.target_subtree_end.resize(nt);
-  plan.target_depth_first = true;
-  for (int j = nt - 1; j >= 0; --j) {
-    int end = j + 1;
-    while (end < nt && plan.target_parents[end] == j) end = plan.target_subtree_end[end];
-    plan.target_subtree_end[j] = end;
-  }
-  for (int j = 0; j < nt; ++j) {
-    // Contiguous when every joint lies inside its parent's range (the ranges nest by construction).
-    const int p = plan.target_parents[j];
-    if (p >= 0 && (j <= p || j >= plan.target_subtree_end[p])) plan.target_depth_first = false;
-  }
+  // Tables for the evaluation (see RetargetPlan): subtree ranges, rest matrices, the source joints
+  // a frame reads and the target joints whose world rotation a driven child reads.
+  fill_subtrees(plan);
   plan.target_rest_matrix.resize(nt);
   for (int j = 0; j < nt; ++j) plan.target_rest_matrix[j] = plan.target_rest_local[j].matrix();
   {
@@ -542,7 +571,105 @@ RetargetPlan compile_plan(const Rig& source, const Rig& target, const ChainMappi
   for (int j = 0; j < nt; ++j) plan.target_world_used[j] |= plan.target_world_late[j];
   for (int j = nt - 1; j >= 0; --j)
     if (plan.target_world_used[j] && plan.target_parents[j] >= 0) plan.target_world_used[plan.target_parents[j]] = 1;
+  // The control standing in for each virtual chain end (its first control, as the frame reads it).
+  for (auto& chain : plan.ik_chains) {
+    chain.virtual_control = -1;
+    if (!chain.virtual_end || chain.count <= 0) continue;
+    const int end = plan.ik_joints[chain.first + chain.count - 1];
+    for (size_t c = 0; c < plan.controls.size() && chain.virtual_control < 0; ++c)
+      if (plan.controls[c].joint == end) chain.virtual_control = static_cast<int>(c);
+  }
+  apply_settings(plan, settings);
   return plan;
+}
+
+}  // namespace
+
+Result<RetargetPlan> compile_plan(const Rig& source, const Rig& target, const ChainMapping& mapping,
+                                  const RetargetSettings& settings, const Clip* source_clip) {
+  try {
+    RetargetPlan plan = compile(source, target, mapping, settings, source_clip);
+    if (Status valid = validate(plan); !valid) return valid.error();
+    return plan;
+  } catch (const Error& e) {
+    return e;
+  }
+}
+
+void apply_settings(RetargetPlan& plan, const RetargetSettings& settings) {
+  for (auto& chain : plan.ik_chains) {
+    const ChainSettings& cs = settings.for_chain(chain.name);
+    // Auto: the legs, except between two files of one rig, where imitation is already exact.
+    chain.solve = cs.ik == IkMode::kOn || (cs.ik == IkMode::kAuto && chain.leg && !plan.same_rig);
+    chain.solver = cs.solver;
+    chain.iterations = cs.iterations;
+    chain.tolerance = cs.tolerance;
+    chain.d = cs.d;
+    chain.anchor = cs.anchor == Anchor::kAuto ? Anchor::kRelative : cs.anchor;
+  }
+  const RootMotionSettings& rm = settings.root;
+  plan.root_rules.foot_contact = rm.foot_contact && !plan.same_rig && !plan.target_feet.empty() && !plan.source_feet.empty();
+  plan.root_rules.in_place = rm.in_place;
+  plan.root_rules.horizontal_scale = rm.horizontal_scale;
+  plan.root_rules.vertical_scale = rm.vertical_scale;
+}
+
+Status validate(const RetargetPlan& p) {
+  const int ns = p.source_joints, nt = p.target_joints;
+  auto bad = [](const std::string& what) { return Status(Error("RetargetPlan: " + what, ErrorCode::kInvalidPlan)); };
+  auto sized = [](const auto& table, int n) { return table.size() == static_cast<size_t>(n); };
+  auto in = [](int j, int n) { return j >= 0 && j < n; };
+  if (ns <= 0 || nt <= 0) return bad("no joints");
+  if (!sized(p.source_parents, ns) || !sized(p.source_bind_inverse, ns) || !sized(p.source_rest_translation, ns))
+    return bad("source tables do not have source_joints entries");
+  if (!sized(p.target_parents, nt) || !sized(p.target_rest_local, nt) || !sized(p.driver, nt) || !sized(p.chord_to, nt) ||
+      !sized(p.chord_rest, nt) || !sized(p.post, nt))
+    return bad("target tables do not have target_joints entries");
+  if (!sized(p.target_preorder, nt) || !sized(p.target_preorder_end, nt) || !sized(p.target_subtree_last, nt) ||
+      !sized(p.target_rest_matrix, nt) || !sized(p.target_rotation_used, nt) || !sized(p.target_world_used, nt) ||
+      !sized(p.target_world_late, nt))
+    return bad("derived target tables do not have target_joints entries (compile_plan fills them)");
+  if (p.target_ancestor.size() != 1) return bad("target_ancestor must hold one matrix");
+  for (int j = 0; j < ns; ++j)
+    if (p.source_parents[j] >= j || p.source_parents[j] < -1)
+      return bad("source joint " + std::to_string(j) + " is stored before its parent");
+  for (int j = 0; j < nt; ++j) {
+    const std::string joint = "target joint " + std::to_string(j);
+    if (p.target_parents[j] >= j || p.target_parents[j] < -1) return bad(joint + " is stored before its parent");
+    if (p.driver[j] < -1 || p.driver[j] >= ns || p.chord_to[j] < -1 || p.chord_to[j] >= ns) return bad(joint + ": driver out of range");
+    if (p.chord_to[j] >= 0 && p.driver[j] < 0) return bad(joint + ": a chord without a driver");
+    if (p.target_subtree_last[j] < j || p.target_subtree_last[j] >= nt || p.target_preorder[j] < 0 ||
+        p.target_preorder_end[j] < p.target_preorder[j] || p.target_preorder_end[j] >= nt)
+      return bad(joint + ": subtree tables out of range");
+    const int parent = p.target_parents[j];
+    if (parent >= 0 && (p.target_preorder[j] <= p.target_preorder[parent] || p.target_preorder[j] > p.target_preorder_end[parent] ||
+                        j > p.target_subtree_last[parent]))
+      return bad(joint + ": outside its parent's subtree tables");
+    if (p.target_depth_first && p.target_preorder[j] != j) return bad("target_depth_first, but " + joint + " is not in preorder");
+  }
+  if (!in(p.source_pelvis, ns) || !in(p.target_pelvis, nt)) return bad("pelvis out of range");
+  for (const auto& c : p.ik_chains) {
+    if (c.first < 0 || c.count < 0 || static_cast<size_t>(c.first) + static_cast<size_t>(c.count) > p.ik_joints.size())
+      return bad("IK chain " + c.name + " out of range");
+    if (!in(c.source_root, ns) || !in(c.source_end, ns)) return bad("IK chain " + c.name + ": source joints out of range");
+    if (c.virtual_control < -1 || c.virtual_control >= static_cast<int>(p.controls.size()))
+      return bad("IK chain " + c.name + ": virtual-end control out of range");
+    if (c.anchor == Anchor::kAuto) return bad("IK chain " + c.name + ": anchor not resolved (apply_settings)");
+    if (c.iterations < 0 || !(c.tolerance >= 0.0f)) return bad("IK chain " + c.name + ": negative iterations or tolerance");
+  }
+  for (int j : p.ik_joints)
+    if (!in(j, nt)) return bad("IK joint out of range");
+  for (const auto& c : p.controls)
+    if (!in(c.joint, nt) || !in(c.limb, nt)) return bad("control joint out of range");
+  for (int j : p.source_feet)
+    if (!in(j, ns)) return bad("source foot out of range");
+  for (int j : p.target_feet)
+    if (!in(j, nt)) return bad("target foot out of range");
+  for (int j : p.source_fk_joints)
+    if (!in(j, ns)) return bad("source FK joint out of range");
+  for (int j : p.source_drivers)
+    if (!in(j, ns)) return bad("source driver out of range");
+  return ok_status();
 }
 
 }  // namespace chainshift

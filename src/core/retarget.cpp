@@ -15,10 +15,9 @@
 //   matrices and subtree ranges come from the plan;
 // - translation offsets are kept, so the refresh after foot contact (the pelvis only moves) adds one
 //   vector per joint instead of redoing the products;
-// - the pose is built in an L1-resident buffer and copied out once; chain settings are resolved
-//   once per clip.
+// - the pose is built in an L1-resident buffer and copied out once; every setting comes resolved
+//   in the plan (apply_settings), so a frame looks nothing up.
 #include <algorithm>
-#include <cassert>
 #include <cfloat>
 #include <cmath>
 #include <cstddef>
@@ -394,17 +393,15 @@ struct TargetWorld {
 // Calls fn(j) for every joint below `from`, parents first.
 template <class Fn>
 void for_each_below(const RetargetPlan& plan, int from, const Fn& fn) {
+  const int last = plan.target_subtree_last[from];
   if (plan.target_depth_first) {
-    const int end = plan.target_subtree_end[from];
-    for (int j = from + 1; j < end; ++j) fn(j);
+    for (int j = from + 1; j <= last; ++j) fn(j);
     return;
   }
-  // Parents first, subtrees not contiguous: walk each later joint's ancestors.
-  for (int j = from + 1; j < plan.target_joints; ++j) {
-    int p = plan.target_parents[j];
-    while (p > from) p = plan.target_parents[p];
-    if (p == from) fn(j);
-  }
+  // Parents first, subtrees not contiguous: the joints inside from's preorder interval.
+  const int pre = plan.target_preorder[from], pre_end = plan.target_preorder_end[from];
+  for (int j = from + 1; j <= last; ++j)
+    if (plan.target_preorder[j] > pre && plan.target_preorder[j] <= pre_end) fn(j);
 }
 
 // The world transforms of every joint below `from` that the rest of the frame reads
@@ -421,14 +418,6 @@ void refresh_translations_below(const RetargetPlan& plan, const TargetWorld& t, 
   for_each_below(plan, from, [&](int j) {
     if (plan.target_world_late[j]) t.world[j][3] = t.offset(j) + t.world[plan.target_parents[j]][3];
   });
-}
-
-// The settings of IK chain `chain`, or null when the chain does not solve.
-const ChainSettings* chain_settings(const RetargetPlan& plan, const RetargetSettings& settings, const RetargetPlan::IkChain& chain) {
-  const ChainSettings& cs = settings.for_chain(chain.name);
-  // Auto: the legs, except between two files of one rig, where imitation is already exact.
-  if (cs.ik == IkMode::kOff || (cs.ik == IkMode::kAuto && (!chain.leg || plan.same_rig))) return nullptr;
-  return &cs;
 }
 
 // ---- Scratch ----
@@ -470,8 +459,7 @@ FrameTables frame_tables(const RetargetPlan& plan, FrameScratch& sc) {
 
 // What follows imitation for one frame, when it involves control joints or IK: control joints,
 // foot contact (when `contact`), chain-goal scaling and IK, control joints again.
-template <class ChainSolving>
-void finish_frame(const RetargetPlan& plan, const RetargetSettings& settings, const ChainSolving& solving, bool contact,
+void finish_frame(const RetargetPlan& plan, bool contact,
                   const glm::mat4* sw, const TargetWorld& t, Transform* out, FrameScratch& sc) {
   glm::mat4* tw = t.world;
   glm::mat4* tl = t.local;
@@ -496,7 +484,7 @@ void finish_frame(const RetargetPlan& plan, const RetargetSettings& settings, co
     float s_low = 3.4e38f, t_low = 3.4e38f;
     for (int j : plan.source_feet) s_low = std::min(s_low, glm::dot(pos(sw[j]), plan.source_up));
     for (int j : plan.target_feet) t_low = std::min(t_low, glm::dot(pos(tw[j]), plan.target_up));
-    const float want = plan.target_floor + (s_low - plan.source_floor) * plan.pelvis_ratio * settings.root.vertical_scale;
+    const float want = plan.target_floor + (s_low - plan.source_floor) * plan.pelvis_ratio * plan.root_rules.vertical_scale;
     const int pj = plan.target_pelvis;
     const glm::mat4& pw = parent_world(plan, tw, pj);
     const glm::vec3 shift = plan.target_up * (want - t_low);
@@ -508,23 +496,21 @@ void finish_frame(const RetargetPlan& plan, const RetargetSettings& settings, co
   }
   // Chain-goal scaling and IK, chains in hierarchy order.
   for (size_t ci = 0; ci < plan.ik_chains.size(); ++ci) {
-    const ChainSettings* solve = solving(ci);
-    if (!solve) continue;
-    const ChainSettings& cs = *solve;
     const RetargetPlan::IkChain& chain = plan.ik_chains[ci];
+    if (!chain.solve) continue;
     const int* nodes = plan.ik_joints.data() + chain.first;
     const int n = chain.count;
     auto node_world = [&](int k) -> glm::mat4 {
-      if (k == n - 1 && chain.virtual_end) {
-        for (const auto& c : plan.controls)
-          if (c.joint == nodes[k]) return tw[c.limb] * c.rest_relative;
+      if (k == n - 1 && chain.virtual_control >= 0) {
+        const auto& c = plan.controls[chain.virtual_control];
+        return tw[c.limb] * c.rest_relative;
       }
       return tw[nodes[k]];
     };
     const glm::vec3 rt = pos(tw[nodes[0]]);
     const glm::vec3 ts = pos(sw[chain.source_end]), rs = pos(sw[chain.source_root]);
-    const float k = 1.0f + cs.d * (chain.length_ratio - 1.0f);
-    const Anchor anchor = cs.anchor == Anchor::kAuto ? Anchor::kRelative : cs.anchor;
+    const float k = 1.0f + chain.d * (chain.length_ratio - 1.0f);
+    const Anchor anchor = chain.anchor;
     glm::vec3 goal;
     if (anchor == Anchor::kWorld) {
       // The source's end position carried into the target's world (same canonical point), then
@@ -535,16 +521,16 @@ void finish_frame(const RetargetPlan& plan, const RetargetSettings& settings, co
       goal = rt + (M * (ts - rs)) * (plan.height_ratio * k);
       if (anchor == Anchor::kFloor) {
         const float source_above = glm::dot(ts, plan.source_up) - plan.source_floor - chain.source_end_rest_height;
-        const float above = chain.target_end_rest_height + source_above * plan.pelvis_ratio * settings.root.vertical_scale;
+        const float above = chain.target_end_rest_height + source_above * plan.pelvis_ratio * plan.root_rules.vertical_scale;
         goal += plan.target_up * (plan.target_floor + above - glm::dot(goal, plan.target_up));
       }
     }
     for (int q = 0; q < n; ++q) sc.points[q] = pos(node_world(q));
     for (int q = 0; q + 1 < n; ++q) sc.lengths[q] = glm::length(sc.points[q + 1] - sc.points[q]);
     IkParams params;
-    params.iterations = cs.iterations;
-    params.tolerance = cs.tolerance;
-    solve_ik(cs.solver, {sc.points.data(), static_cast<size_t>(n)}, {sc.lengths.data(), static_cast<size_t>(n - 1)}, goal, params);
+    params.iterations = chain.iterations;
+    params.tolerance = chain.tolerance;
+    solve_ik(chain.solver, {sc.points.data(), static_cast<size_t>(n)}, {sc.lengths.data(), static_cast<size_t>(n - 1)}, goal, params);
     // Positions back to rotations: a minimal swing per joint keeps its twist.
     for (int q = 0; q + 1 < n; ++q) {
       const int j = nodes[q];
@@ -563,15 +549,11 @@ void finish_frame(const RetargetPlan& plan, const RetargetSettings& settings, co
 }
 
 // Frames source[0..3] (repeats allowed) side by side; writes out[k] for k < count.
-// `solving(i)` gives IK chain i's settings or null.
-template <class ChainSolving>
-void evaluate_frames(const RetargetPlan& plan, const RetargetSettings& settings, const ChainSolving& solving,
+void evaluate_frames(const RetargetPlan& plan,
                      const Transform* const source[kLanes], const glm::mat4* const source_ancestor[kLanes],
                      Transform* const out[kLanes], int count, FrameScratch& sc) {
   const int nt = plan.target_joints;
-  assert(sc.source_world.size() >= lane_scratch_mat4s(plan) && sc.target_world.size() >= frame_scratch_mat4s(plan));
-  assert(static_cast<int>(plan.target_rest_matrix.size()) == nt && static_cast<int>(plan.target_subtree_end.size()) == nt &&
-         static_cast<int>(plan.target_world_used.size()) == nt && static_cast<int>(plan.target_world_late.size()) == nt);
+  // Sizes: checked by the public entry points (retarget_frame, retarget_clip: validate()).
   const LaneScratch l = lane_scratch(plan, sc);
   auto source_world = [&](int j) { return l.source_world + static_cast<size_t>(j) * kMatrixFloats; };
   auto target_world = [&](int j) { return l.target_world + static_cast<size_t>(j) * kMatrixFloats; };
@@ -646,7 +628,7 @@ void evaluate_frames(const RetargetPlan& plan, const RetargetSettings& settings,
         }
       }
       if (j == pj) {
-        const RootMotionSettings& rm = settings.root;
+        const RetargetPlan::RootRules& rm = plan.root_rules;
         alignas(16) float x[kLanes], y[kLanes], z[kLanes];
         const float* source_pelvis = source_world(plan.source_pelvis);
         for (int k = 0; k < kLanes; ++k) {
@@ -676,8 +658,8 @@ void evaluate_frames(const RetargetPlan& plan, const RetargetSettings& settings,
 
   const bool controls = !plan.controls.empty();
   bool ik = false;
-  for (size_t ci = 0; ci < plan.ik_chains.size(); ++ci) ik = ik || solving(ci) != nullptr;
-  const bool contact = settings.root.foot_contact && !plan.same_rig && !plan.target_feet.empty() && !plan.source_feet.empty();
+  for (const auto& chain : plan.ik_chains) ik = ik || chain.solve;
+  const bool contact = plan.root_rules.foot_contact;
   if (contact && !controls) {
     // Foot contact: the pelvis moves along up so the lowest foot is as high above the floor as the
     // source's (scaled); everything below it moves with it.
@@ -691,7 +673,7 @@ void evaluate_frames(const RetargetPlan& plan, const RetargetSettings& settings,
       const V4 h = dot(position(target_world(j)), target_up);
       t_low = select(less(h, t_low), h, t_low);
     }
-    const V4 want = V4(plan.target_floor) + (s_low - V4(plan.source_floor)) * V4(plan.pelvis_ratio) * V4(settings.root.vertical_scale);
+    const V4 want = V4(plan.target_floor) + (s_low - V4(plan.source_floor)) * V4(plan.pelvis_ratio) * V4(plan.root_rules.vertical_scale);
     const V4 gap = want - t_low;
     for (int k = 0; k < kLanes; ++k) {
       const glm::vec3 shift(lane(target_up.x * gap, k), lane(target_up.y * gap, k), lane(target_up.z * gap, k));
@@ -726,8 +708,17 @@ void evaluate_frames(const RetargetPlan& plan, const RetargetSettings& settings,
       f.target.offset(j) = glm::vec4(o[k], o[4 + k], o[8 + k], o[12 + k]);
       f.target.local[j] = plan.driver[j] >= 0 || j == pj ? lane_matrix(target_local(j), k) : plan.target_rest_matrix[j];
     }
-    finish_frame(plan, settings, solving, contact && controls, f.source_world, f.target, out[k], sc);
+    finish_frame(plan, contact && controls, f.source_world, f.target, out[k], sc);
   }
+}
+
+Status check_scratch(const RetargetPlan& plan, const FrameScratch& sc) {
+  size_t longest = 0;
+  for (const auto& c : plan.ik_chains) longest = std::max(longest, static_cast<size_t>(c.count));
+  if (sc.source_world.size() < lane_scratch_mat4s(plan) || sc.target_world.size() < frame_scratch_mat4s(plan) ||
+      sc.points.size() < longest || sc.lengths.size() < longest)
+    return Error("retarget_frame: the FrameScratch is not reserved for this plan (FrameScratch::reserve)", ErrorCode::kInvalidArgument);
+  return ok_status();
 }
 
 }  // namespace
@@ -743,26 +734,37 @@ void FrameScratch::reserve(const RetargetPlan& plan) {
   lengths.resize(longest);
 }
 
-void retarget_frame(const RetargetPlan& plan, const RetargetSettings& settings, std::span<const Transform> source_local,
-                    const glm::mat4& source_ancestor, std::span<Transform> out, FrameScratch& sc) {
-  auto solving = [&](size_t i) { return chain_settings(plan, settings, plan.ik_chains[i]); };
+Status retarget_frame(const RetargetPlan& plan, std::span<const Transform> source_local, const glm::mat4& source_ancestor,
+                      std::span<Transform> out, FrameScratch& sc) {
+  if (source_local.size() != static_cast<size_t>(plan.source_joints) || out.size() != static_cast<size_t>(plan.target_joints))
+    return Error("retarget_frame: " + std::to_string(source_local.size()) + " source and " + std::to_string(out.size()) +
+                     " target transforms for a plan of " + std::to_string(plan.source_joints) + " and " +
+                     std::to_string(plan.target_joints) + " joints",
+                 ErrorCode::kInvalidArgument);
+  if (Status s = check_scratch(plan, sc); !s) return s;
   const Transform* const source[kLanes] = {source_local.data(), source_local.data(), source_local.data(), source_local.data()};
   const glm::mat4* const ancestor[kLanes] = {&source_ancestor, &source_ancestor, &source_ancestor, &source_ancestor};
   Transform* const to[kLanes] = {out.data(), nullptr, nullptr, nullptr};
-  evaluate_frames(plan, settings, solving, source, ancestor, to, 1, sc);
+  evaluate_frames(plan, source, ancestor, to, 1, sc);
+  return ok_status();
 }
 
-DenseClip retarget_clip(const RetargetPlan& plan, const RetargetSettings& settings, const DenseClip& source, int threads) {
+Result<DenseClip> retarget_clip(const RetargetPlan& plan, const DenseClip& source, int threads) {
+  if (Status valid = validate(plan); !valid) return valid.error();
+  if (source.joints != plan.source_joints)
+    return Error("retarget_clip: the source clip has " + std::to_string(source.joints) + " joints, the plan's source " +
+                     std::to_string(plan.source_joints),
+                 ErrorCode::kInvalidArgument);
+  if (source.frames < 0 || source.local.size() != static_cast<size_t>(source.frames) * source.joints ||
+      source.times.size() != static_cast<size_t>(source.frames) || source.ancestor_world.size() != static_cast<size_t>(source.frames))
+    return Error("retarget_clip: the source clip's arrays do not match its " + std::to_string(source.frames) + " frames",
+                 ErrorCode::kInvalidArgument);
   DenseClip out;
   out.frames = source.frames;
   out.joints = plan.target_joints;
   out.times = source.times;
   out.local.resize(static_cast<size_t>(out.frames) * out.joints);
   out.ancestor_world.assign(out.frames, plan.target_ancestor[0]);
-  // Chain settings once per clip, not once per frame (a map lookup by name each).
-  std::vector<const ChainSettings*> resolved(plan.ik_chains.size());
-  for (size_t i = 0; i < resolved.size(); ++i) resolved[i] = chain_settings(plan, settings, plan.ik_chains[i]);
-  auto solving = [&](size_t i) { return resolved[i]; };
   int workers = threads > 0 ? threads : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
   workers = std::max(1, std::min(workers, out.frames / 16 + 1));
   const size_t nt = static_cast<size_t>(out.joints);
@@ -783,7 +785,7 @@ DenseClip retarget_clip(const RetargetPlan& plan, const RetargetSettings& settin
         ancestor[k] = &source.ancestor_world[frame];
         to[k] = out.local.data() + (f + k) * nt;  // only the first `count` are written
       }
-      evaluate_frames(plan, settings, solving, source_local, ancestor, to, count, scratch);
+      evaluate_frames(plan, source_local, ancestor, to, count, scratch);
     }
   };
   if (workers == 1) {

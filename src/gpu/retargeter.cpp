@@ -13,6 +13,8 @@
 #include <glm/gtc/quaternion.hpp>
 
 #include "chainshift/gpu.h"
+#include "plan_layout.h"
+#include "plan_pack.h"
 #include "shaders.h"
 #include "vk_handles.h"
 
@@ -20,63 +22,20 @@ namespace chainshift::gpu {
 
 namespace {
 
-constexpr int kMaxChainNodes = 32;          // local arrays in the shader (kMaxChainNodes there)
-constexpr int kMaxJoints = 128;             // per character: the shader's private arrays (kMaxJoints there)
+constexpr int kMaxChainNodes = CS_MAX_CHAIN_NODES;  // the kernel's private arrays (plan_layout.h)
+constexpr int kMaxJoints = CS_MAX_JOINTS;           // per character
 constexpr long long kLoopBudget = 16384;    // loop iterations per invocation; lavapipe stops at 65535
 constexpr int kBindings = 6;
-constexpr VkDeviceSize kTransformBytes = 3 * sizeof(glm::vec4);
+constexpr VkDeviceSize kTransformBytes = CS_TRANSFORM_SLOTS * sizeof(glm::vec4);
 
 using Clock = std::chrono::steady_clock;
 double ms_since(Clock::time_point t0) { return std::chrono::duration<double, std::milli>(Clock::now() - t0).count(); }
-
-glm::vec4 q4(const glm::quat& q) { return {q.x, q.y, q.z, q.w}; }
 
 struct Push {
   std::int32_t job_count, first_group, group_count, unused;
 };
 
-// Preorder numbers and the largest joint index of each subtree, for the shader's refresh_below().
-struct Subtrees {
-  std::vector<int> pre, pre_end, last;
-};
-
-Subtrees subtrees(const std::vector<int>& parents) {
-  const int n = static_cast<int>(parents.size());
-  std::vector<std::vector<int>> children(n);
-  std::vector<int> roots;
-  for (int j = 0; j < n; ++j) (parents[j] >= 0 ? children[parents[j]] : roots).push_back(j);
-  Subtrees s{std::vector<int>(n), std::vector<int>(n), std::vector<int>(n)};
-  int counter = 0;
-  // Iterative DFS (no recursion depth limit): enter assigns pre, leave computes the subtree extents.
-  std::vector<std::pair<int, size_t>> stack;
-  for (int r : roots) {
-    stack.push_back({r, 0});
-    s.pre[r] = counter++;
-    while (!stack.empty()) {
-      auto& [j, next] = stack.back();
-      if (next < children[j].size()) {
-        const int c = children[j][next++];
-        s.pre[c] = counter++;
-        stack.push_back({c, 0});
-      } else {
-        const int done = j;
-        s.pre_end[done] = counter - 1;
-        s.last[done] = done;
-        for (int c : children[done]) s.last[done] = std::max(s.last[done], s.last[c]);
-        stack.pop_back();
-      }
-    }
-  }
-  return s;
-}
-
-void push_packed(std::vector<glm::ivec4>& out, const std::vector<int>& values) {
-  for (size_t k = 0; k < values.size(); k += 4) {
-    glm::ivec4 v(0);
-    for (size_t c = 0; c < 4 && k + c < values.size(); ++c) v[static_cast<int>(c)] = values[k + c];
-    out.push_back(v);
-  }
-}
+glm::vec4 q4(const glm::quat& q) { return {q.x, q.y, q.z, q.w}; }
 
 const char* solver_name(Solver s) {
   switch (s) {
@@ -85,39 +44,6 @@ const char* solver_name(Solver s) {
     case Solver::kFabrik: break;
   }
   return "FABRIK";
-}
-
-void check_plan(const RetargetPlan& p) {
-  const size_t ns = static_cast<size_t>(p.source_joints), nt = static_cast<size_t>(p.target_joints);
-  auto bad = [](const std::string& what) { throw Error("RetargetPlan: " + what); };
-  if (p.source_joints <= 0 || p.target_joints <= 0) bad("no joints");
-  if (p.source_parents.size() != ns || p.source_bind_inverse.size() != ns || p.source_rest_translation.size() != ns)
-    bad("source tables do not have source_joints entries");
-  if (p.target_parents.size() != nt || p.target_rest_local.size() != nt || p.driver.size() != nt || p.chord_to.size() != nt ||
-      p.chord_rest.size() != nt || p.post.size() != nt)
-    bad("target tables do not have target_joints entries");
-  if (p.target_ancestor.size() != 1) bad("target_ancestor must hold one matrix");
-  for (size_t j = 0; j < ns; ++j)
-    if (p.source_parents[j] >= static_cast<int>(j)) bad("source joint " + std::to_string(j) + " is stored before its parent");
-  for (size_t j = 0; j < nt; ++j) {
-    if (p.target_parents[j] >= static_cast<int>(j)) bad("target joint " + std::to_string(j) + " is stored before its parent");
-    if (p.driver[j] >= p.source_joints || p.chord_to[j] >= p.source_joints) bad("target joint " + std::to_string(j) + ": driver out of range");
-  }
-  if (p.source_pelvis < 0 || p.source_pelvis >= p.source_joints || p.target_pelvis < 0 || p.target_pelvis >= p.target_joints)
-    bad("pelvis out of range");
-  for (const auto& c : p.ik_chains) {
-    if (c.first < 0 || c.count < 0 || static_cast<size_t>(c.first + c.count) > p.ik_joints.size()) bad("IK chain " + c.name + " out of range");
-    if (c.source_root < 0 || c.source_root >= p.source_joints || c.source_end < 0 || c.source_end >= p.source_joints)
-      bad("IK chain " + c.name + ": source joints out of range");
-  }
-  for (int j : p.ik_joints)
-    if (j < 0 || j >= p.target_joints) bad("IK joint out of range");
-  for (const auto& c : p.controls)
-    if (c.joint < 0 || c.joint >= p.target_joints || c.limb < 0 || c.limb >= p.target_joints) bad("control joint out of range");
-  for (int j : p.source_feet)
-    if (j < 0 || j >= p.source_joints) bad("source foot out of range");
-  for (int j : p.target_feet)
-    if (j < 0 || j >= p.target_joints) bad("target foot out of range");
 }
 
 // A buffer that keeps its contents' capacity and grows by doubling.
@@ -150,14 +76,12 @@ struct VulkanRetargeter::Impl {
 
   struct PlanRecord {
     RetargetPlan plan;
-    RetargetSettings settings;
     bool gpu = false;
     std::string reason;
     int header = 0;  // plan_i index of the header
   };
   std::vector<PlanRecord> plans;
-  std::vector<glm::vec4> plan_f;
-  std::vector<glm::ivec4> plan_i;
+  PlanTables tables;  // every GPU plan's packed tables (bindings 0 and 1)
   size_t uploaded_f = 0, uploaded_i = 0;  // host entries already in the device buffers
   std::vector<std::string> notes;
   RunStats stats;
@@ -381,55 +305,40 @@ struct VulkanRetargeter::Impl {
 
   // ---- plans ----
 
-  int add_plan(const RetargetPlan& plan, const RetargetSettings& settings) {
-    check_plan(plan);
+  int add_plan(const RetargetPlan& plan) {
+    if (Status valid = validate(plan); !valid) throw valid.error();
     PlanRecord rec;
     rec.plan = plan;
-    rec.settings = settings;
     const int index = static_cast<int>(plans.size());
 
-    // Chains with IK on, resolved exactly as retarget_frame() does.
-    struct ChainEntry {
-      const RetargetPlan::IkChain* chain;
-      ChainSettings cs;
-      int virtual_control;
-    };
-    std::vector<ChainEntry> chains;
+    // What the kernel cannot run: the plan's resolved settings say which chains solve, and how.
     if ((plan.source_joints > kMaxJoints || plan.target_joints > kMaxJoints) && rec.reason.empty())
       rec.reason = "the characters have " + std::to_string(plan.source_joints) + " and " + std::to_string(plan.target_joints) +
                    " joints; the GPU kernel holds at most " + std::to_string(kMaxJoints) + " per character";
     for (const auto& chain : plan.ik_chains) {
-      const ChainSettings& cs = settings.for_chain(chain.name);
-      if (cs.ik == IkMode::kOff || (cs.ik == IkMode::kAuto && (!chain.leg || plan.same_rig))) continue;
-      if (cs.solver != Solver::kFabrik && rec.reason.empty())
-        rec.reason = std::string("chain '") + chain.name + "' uses the " + solver_name(cs.solver) +
+      if (!chain.solve) continue;
+      if (chain.solver != Solver::kFabrik && rec.reason.empty())
+        rec.reason = std::string("chain '") + chain.name + "' uses the " + solver_name(chain.solver) +
                      " solver, which the GPU kernel does not implement (FABRIK only)";
       if (chain.count > kMaxChainNodes && rec.reason.empty())
         rec.reason = "chain '" + chain.name + "' has " + std::to_string(chain.count) + " IK nodes; the GPU kernel holds at most " +
                      std::to_string(kMaxChainNodes);
-      int vc = -1;
-      if (chain.virtual_end && chain.count > 0) {
-        const int end = plan.ik_joints[chain.first + chain.count - 1];
-        for (size_t c = 0; c < plan.controls.size() && vc < 0; ++c)
-          if (plan.controls[c].joint == end) vc = static_cast<int>(c);
-      }
-      chains.push_back({&chain, cs, vc});
     }
-    const bool foot_contact = settings.root.foot_contact && !plan.same_rig && !plan.target_feet.empty() && !plan.source_feet.empty();
+    const bool foot_contact = plan.root_rules.foot_contact;
 
     // Loop iterations of one invocation (every loop of the shader, worst case).
-    const Subtrees st = subtrees(plan.target_parents);
-    auto refresh_cost = [&](int j) { return 1LL + (st.last[j] - j); };
-    long long loops = 32 + plan.source_joints + plan.target_joints;
+    auto refresh_cost = [&](int j) { return 1LL + (plan.target_subtree_last[j] - j); };
+    long long loops = 32 + plan.source_joints + plan.target_joints + static_cast<long long>(plan.ik_chains.size());
     long long controls_cost = 0;
     for (const auto& c : plan.controls) controls_cost += refresh_cost(c.joint);
     loops += controls_cost * (foot_contact ? 2 : 1);
     if (foot_contact)
       loops += static_cast<long long>(plan.source_feet.size() + plan.target_feet.size()) + refresh_cost(plan.target_pelvis);
-    for (const auto& e : chains) {
-      const long long n = e.chain->count;
-      loops += 3 * n + std::max(0, e.cs.iterations) * (2 * n + 1);
-      for (int q = 0; q + 1 < n; ++q) loops += refresh_cost(plan.ik_joints[e.chain->first + q]);
+    for (const auto& chain : plan.ik_chains) {
+      if (!chain.solve) continue;
+      const long long n = chain.count;
+      loops += 3 * n + std::max(0, chain.iterations) * (2 * n + 1);
+      for (int q = 0; q + 1 < n; ++q) loops += refresh_cost(plan.ik_joints[chain.first + q]);
     }
     if (loops > kLoopBudget && rec.reason.empty())
       rec.reason = "one frame needs about " + std::to_string(loops) + " shader loop iterations, over the GPU kernel's budget of " +
@@ -440,78 +349,7 @@ struct VulkanRetargeter::Impl {
       return index;
     }
     rec.gpu = true;
-
-    // Tables (layout read by shaders/retarget.comp).
-    const int ns = plan.source_joints, nt = plan.target_joints;
-    const int header = static_cast<int>(plan_i.size());
-    plan_i.resize(plan_i.size() + 6, glm::ivec4(0));
-    const int fh = static_cast<int>(plan_f.size());
-    const glm::quat M = plan.source_to_target;
-    plan_f.push_back(q4(M));
-    plan_f.push_back(glm::vec4(plan.source_origin, plan.height_ratio));
-    plan_f.push_back(glm::vec4(plan.target_origin, plan.pelvis_ratio));
-    plan_f.push_back(glm::vec4(plan.source_pelvis_rest, plan.source_floor));
-    plan_f.push_back(glm::vec4(plan.target_pelvis_rest, plan.target_floor));
-    plan_f.push_back(glm::vec4(plan.source_up, settings.root.horizontal_scale));
-    plan_f.push_back(glm::vec4(plan.target_up, settings.root.vertical_scale));
-    for (int c = 0; c < 4; ++c) plan_f.push_back(plan.target_ancestor[0][c]);
-
-    const int source_i = static_cast<int>(plan_i.size());
-    for (int j = 0; j < ns; ++j) plan_i.push_back(glm::ivec4(plan.source_parents[j], 0, 0, 0));
-    const int source_f = static_cast<int>(plan_f.size());
-    for (int j = 0; j < ns; ++j) {
-      plan_f.push_back(q4(plan.source_bind_inverse[j]));
-      plan_f.push_back(glm::vec4(plan.source_rest_translation[j], 0.0f));
-    }
-    const int target_i = static_cast<int>(plan_i.size());
-    for (int j = 0; j < nt; ++j) {
-      plan_i.push_back(glm::ivec4(plan.target_parents[j], plan.driver[j], plan.chord_to[j], st.pre[j]));
-      // Refreshed after imitation only when read later (RetargetPlan::target_world_late; all for a
-      // plan built without it).
-      const int late = plan.target_world_late.size() == static_cast<size_t>(nt) ? plan.target_world_late[j] : 1;
-      plan_i.push_back(glm::ivec4(st.pre_end[j], st.last[j], late, 0));
-    }
-    const int target_f = static_cast<int>(plan_f.size());
-    for (int j = 0; j < nt; ++j) {
-      const Transform& r = plan.target_rest_local[j];
-      plan_f.push_back(glm::vec4(r.translation, 0.0f));
-      plan_f.push_back(q4(r.rotation));
-      plan_f.push_back(glm::vec4(r.scale, 0.0f));
-      plan_f.push_back(glm::vec4(plan.chord_rest[j], 0.0f));
-      plan_f.push_back(q4(plan.post[j]));
-    }
-    const int chain_i = static_cast<int>(plan_i.size());
-    for (const auto& e : chains) {
-      const int anchor = e.cs.anchor == Anchor::kWorld ? 1 : e.cs.anchor == Anchor::kFloor ? 2 : 0;
-      plan_i.push_back(glm::ivec4(e.chain->first, e.chain->count, e.chain->source_root, e.chain->source_end));
-      plan_i.push_back(glm::ivec4(e.virtual_control, e.cs.iterations, anchor, 0));
-    }
-    const int chain_f = static_cast<int>(plan_f.size());
-    for (const auto& e : chains) {
-      plan_f.push_back(glm::vec4(e.chain->length_ratio, e.chain->source_end_rest_height, e.chain->target_end_rest_height, e.cs.d));
-      plan_f.push_back(glm::vec4(e.cs.tolerance, 0.0f, 0.0f, 0.0f));
-    }
-    const int control_i = static_cast<int>(plan_i.size());
-    for (const auto& c : plan.controls) plan_i.push_back(glm::ivec4(c.joint, c.limb, 0, 0));
-    const int control_f = static_cast<int>(plan_f.size());
-    for (const auto& c : plan.controls)
-      for (int k = 0; k < 4; ++k) plan_f.push_back(c.rest_relative[k]);
-    const int ik_joint_i = static_cast<int>(plan_i.size());
-    push_packed(plan_i, plan.ik_joints);
-    const int source_feet_i = static_cast<int>(plan_i.size());
-    push_packed(plan_i, plan.source_feet);
-    const int target_feet_i = static_cast<int>(plan_i.size());
-    push_packed(plan_i, plan.target_feet);
-
-    const int flags = (plan.same_rig ? 1 : 0) | (settings.root.in_place ? 2 : 0) | (foot_contact ? 4 : 0);
-    plan_i[header + 0] = {ns, nt, plan.target_pelvis, plan.source_pelvis};
-    plan_i[header + 1] = {flags, static_cast<int>(chains.size()), static_cast<int>(plan.controls.size()),
-                          static_cast<int>(plan.source_feet.size())};
-    plan_i[header + 2] = {static_cast<int>(plan.target_feet.size()), fh, source_i, target_i};
-    plan_i[header + 3] = {chain_i, control_i, ik_joint_i, source_feet_i};
-    plan_i[header + 4] = {target_feet_i, source_f, target_f, chain_f};
-    plan_i[header + 5] = {control_f, 0, 0, 0};
-    rec.header = header;
+    rec.header = pack_plan(plan, tables);
     plans.push_back(std::move(rec));
     return index;
   }
@@ -521,27 +359,27 @@ struct VulkanRetargeter::Impl {
     wait();
     plans.clear();
     notes.clear();
-    plan_f.clear();
-    plan_i.clear();
+    tables.f.clear();
+    tables.i.clear();
     uploaded_f = uploaded_i = 0;
   }
 
   // Copies the plan tables added since the last upload (all of them when a buffer had to grow).
   void upload_plans() {
-    const VkDeviceSize fbytes = plan_f.size() * sizeof(glm::vec4), ibytes = plan_i.size() * sizeof(glm::ivec4);
+    const VkDeviceSize fbytes = tables.f.size() * sizeof(glm::vec4), ibytes = tables.i.size() * sizeof(glm::ivec4);
     if (reserve(0, fbytes)) uploaded_f = 0;
     if (reserve(1, ibytes)) uploaded_i = 0;
-    if (uploaded_f < plan_f.size()) {
-      std::memcpy(static_cast<glm::vec4*>(buffers[0].buffer.data()) + uploaded_f, plan_f.data() + uploaded_f,
-                  (plan_f.size() - uploaded_f) * sizeof(glm::vec4));
-      buffers[0].buffer.flush(uploaded_f * sizeof(glm::vec4), (plan_f.size() - uploaded_f) * sizeof(glm::vec4));
-      uploaded_f = plan_f.size();
+    if (uploaded_f < tables.f.size()) {
+      std::memcpy(static_cast<glm::vec4*>(buffers[0].buffer.data()) + uploaded_f, tables.f.data() + uploaded_f,
+                  (tables.f.size() - uploaded_f) * sizeof(glm::vec4));
+      buffers[0].buffer.flush(uploaded_f * sizeof(glm::vec4), (tables.f.size() - uploaded_f) * sizeof(glm::vec4));
+      uploaded_f = tables.f.size();
     }
-    if (uploaded_i < plan_i.size()) {
-      std::memcpy(static_cast<glm::ivec4*>(buffers[1].buffer.data()) + uploaded_i, plan_i.data() + uploaded_i,
-                  (plan_i.size() - uploaded_i) * sizeof(glm::ivec4));
-      buffers[1].buffer.flush(uploaded_i * sizeof(glm::ivec4), (plan_i.size() - uploaded_i) * sizeof(glm::ivec4));
-      uploaded_i = plan_i.size();
+    if (uploaded_i < tables.i.size()) {
+      std::memcpy(static_cast<glm::ivec4*>(buffers[1].buffer.data()) + uploaded_i, tables.i.data() + uploaded_i,
+                  (tables.i.size() - uploaded_i) * sizeof(glm::ivec4));
+      buffers[1].buffer.flush(uploaded_i * sizeof(glm::ivec4), (tables.i.size() - uploaded_i) * sizeof(glm::ivec4));
+      uploaded_i = tables.i.size();
     }
   }
 
@@ -579,8 +417,8 @@ struct VulkanRetargeter::Impl {
       FrameScratch scratch;
       scratch.reserve(rec.plan);
       for (int f = w; f < r.count; f += workers)
-        retarget_frame(rec.plan, rec.settings, r.source->frame(r.first + f), r.source->ancestor_world[r.first + f],
-                       {out.local.data() + static_cast<size_t>(f) * nt, static_cast<size_t>(nt)}, scratch);
+        (void)retarget_frame(rec.plan, r.source->frame(r.first + f), r.source->ancestor_world[r.first + f],
+                             {out.local.data() + static_cast<size_t>(f) * nt, static_cast<size_t>(nt)}, scratch);  // sizes checked by make_batch
     };
     if (workers == 1) {
       work(0);
@@ -800,12 +638,12 @@ struct VulkanRetargeter::Impl {
     out_base.clear();
     VkDeviceSize out_transforms = 0;
     long long groups = 0;
-    std::vector<glm::ivec4> job_table;
+    std::vector<glm::ivec4> job_table;  // CS_JOB_SLOTS per job (plan_layout.h)
     for (size_t c = 0; c < chunk.size(); ++c) {
       const Resolved& r = resolved[chunk[c]];
       const PlanRecord& rec = plans[r.plan];
       const VkDeviceSize src = src_base[c], anc = anc_base[c];
-      if (src > 0x7fffffff / 3 || out_transforms > 0x7fffffff / 3 || groups + r.count > 0x7fffffff)
+      if (src > 0x7fffffff / CS_TRANSFORM_SLOTS || out_transforms > 0x7fffffff / CS_TRANSFORM_SLOTS || groups + r.count > 0x7fffffff)
         throw Error("batch too large for 32-bit shader indices; split it");
       job_table.push_back(glm::ivec4(rec.header, static_cast<int>(src), static_cast<int>(out_transforms), static_cast<int>(groups)));
       job_table.push_back(glm::ivec4(r.count, static_cast<int>(anc), 0, 0));
@@ -830,7 +668,7 @@ struct VulkanRetargeter::Impl {
     auto* anc = static_cast<glm::mat4*>(buffers[4].buffer.data());
     for (size_t c = 0; c < chunk.size(); ++c) {
       const Resolved& r = resolved[chunk[c]];
-      glm::vec4* s = src + src_base[c] * 3;
+      glm::vec4* s = src + src_base[c] * CS_TRANSFORM_SLOTS;
       for (int f = r.first; f < r.first + r.count; ++f) {
         for (const Transform& t : r.source->frame(f)) {
           *s++ = glm::vec4(t.translation, 0.0f);
@@ -863,33 +701,84 @@ struct VulkanRetargeter::Impl {
     buffers[5].buffer.invalidate(0, total * kTransformBytes);
     for (size_t c = 0; c < chunk.size(); ++c) {
       DenseClip& o = out[chunk[c]];
-      const glm::vec4* v = data + out_base[c] * 3;
+      const glm::vec4* v = data + out_base[c] * CS_TRANSFORM_SLOTS;
       for (Transform& t : o.local) {
         t.translation = glm::vec3(v[0]);
         t.rotation = glm::quat(v[1].w, v[1].x, v[1].y, v[1].z);
         t.scale = glm::vec3(v[2]);
-        v += 3;
+        v += CS_TRANSFORM_SLOTS;
       }
     }
     stats.download_ms += ms_since(t0);
   }
 };
 
-VulkanRetargeter::VulkanRetargeter(Context& context, RetargeterOptions options)
-    : impl_(std::make_unique<Impl>(context, std::move(options))) {}
+namespace {
+
+// The public functions return Results: every Error raised inside (a Vulkan failure, a bad job) is
+// caught at this boundary, and so is a failed allocation.
+template <class Fn>
+auto guarded(const char* what, Fn&& fn) -> Result<decltype(fn())> {
+  try {
+    return fn();
+  } catch (const Error& e) {
+    return e;
+  } catch (const std::bad_alloc&) {
+    return Error(std::string(what) + ": out of host memory", ErrorCode::kLimit);
+  }
+}
+
+template <class Fn>
+Status guarded_status(const char* what, Fn&& fn) {
+  return guarded(what, [&] {
+    fn();
+    return std::monostate{};
+  });
+}
+
+}  // namespace
+
+VulkanRetargeter::VulkanRetargeter(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
+VulkanRetargeter::VulkanRetargeter(VulkanRetargeter&&) noexcept = default;
+VulkanRetargeter& VulkanRetargeter::operator=(VulkanRetargeter&&) noexcept = default;
 VulkanRetargeter::~VulkanRetargeter() = default;
 
-int VulkanRetargeter::add_plan(const RetargetPlan& plan, const RetargetSettings& settings) { return impl_->add_plan(plan, settings); }
-void VulkanRetargeter::clear_plans() { impl_->clear_plans(); }
+Result<VulkanRetargeter> VulkanRetargeter::create(Context& context, RetargeterOptions options) {
+  return guarded("VulkanRetargeter::create", [&] { return VulkanRetargeter(std::make_unique<Impl>(context, std::move(options))); });
+}
+
+Result<int> VulkanRetargeter::add_plan(const RetargetPlan& plan) {
+  return guarded("VulkanRetargeter::add_plan", [&] { return impl_->add_plan(plan); });
+}
+Status VulkanRetargeter::clear_plans() {
+  return guarded_status("VulkanRetargeter::clear_plans", [&] { impl_->clear_plans(); });
+}
 int VulkanRetargeter::plan_count() const { return static_cast<int>(impl_->plans.size()); }
-bool VulkanRetargeter::on_gpu(int plan) const { return impl_->plans.at(static_cast<size_t>(plan)).gpu; }
-const std::string& VulkanRetargeter::fallback_reason(int plan) const { return impl_->plans.at(static_cast<size_t>(plan)).reason; }
-std::vector<DenseClip> VulkanRetargeter::run(const std::vector<Job>& jobs) { return impl_->run(jobs); }
-void VulkanRetargeter::stage(const std::vector<Job>& jobs) { impl_->stage(jobs, nullptr); }
-void VulkanRetargeter::stage(const std::vector<Job>& jobs, const HostOutput& output) { impl_->stage(jobs, &output); }
-VkDeviceSize VulkanRetargeter::output_bytes(const std::vector<Job>& jobs) const { return impl_->output_bytes(jobs); }
-void VulkanRetargeter::record(VkCommandBuffer command_buffer) const { impl_->record(command_buffer); }
-std::vector<DenseClip> VulkanRetargeter::collect() { return impl_->collect(); }
+bool VulkanRetargeter::on_gpu(int plan) const {
+  return plan >= 0 && plan < plan_count() && impl_->plans[static_cast<size_t>(plan)].gpu;
+}
+const std::string& VulkanRetargeter::fallback_reason(int plan) const {
+  static const std::string unknown = "no such plan";
+  return plan >= 0 && plan < plan_count() ? impl_->plans[static_cast<size_t>(plan)].reason : unknown;
+}
+Result<std::vector<DenseClip>> VulkanRetargeter::run(const std::vector<Job>& jobs) {
+  return guarded("VulkanRetargeter::run", [&] { return impl_->run(jobs); });
+}
+Status VulkanRetargeter::stage(const std::vector<Job>& jobs) {
+  return guarded_status("VulkanRetargeter::stage", [&] { impl_->stage(jobs, nullptr); });
+}
+Status VulkanRetargeter::stage(const std::vector<Job>& jobs, const HostOutput& output) {
+  return guarded_status("VulkanRetargeter::stage", [&] { impl_->stage(jobs, &output); });
+}
+Result<VkDeviceSize> VulkanRetargeter::output_bytes(const std::vector<Job>& jobs) const {
+  return guarded("VulkanRetargeter::output_bytes", [&] { return impl_->output_bytes(jobs); });
+}
+Status VulkanRetargeter::record(VkCommandBuffer command_buffer) const {
+  return guarded_status("VulkanRetargeter::record", [&] { impl_->record(command_buffer); });
+}
+Result<std::vector<DenseClip>> VulkanRetargeter::collect() {
+  return guarded("VulkanRetargeter::collect", [&] { return impl_->collect(); });
+}
 const RunStats& VulkanRetargeter::last_run() const { return impl_->stats; }
 const std::vector<std::string>& VulkanRetargeter::notes() const { return impl_->notes; }
 

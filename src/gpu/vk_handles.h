@@ -25,7 +25,7 @@ T vk_struct(VkStructureType type) {
 
 // Throws Error("<what>: VK_ERROR_...") unless result is VK_SUCCESS.
 inline void check(VkResult result, const char* what) {
-  if (result != VK_SUCCESS) throw Error(std::string(what) + ": " + result_name(result));
+  if (result != VK_SUCCESS) throw Error(std::string(what) + ": " + result_name(result), ErrorCode::kVulkan, result);
 }
 
 // A device-owned handle with its destroy function (vkDestroyBuffer, vkFreeMemory, ...).

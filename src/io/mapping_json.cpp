@@ -74,7 +74,7 @@ void read_chains(const std::string& path, const json& list, const std::string& s
     }
     arm.chains.push_back(std::move(c));
   }
-  finalize_chains(*rig.skeleton, arm, path + " (" + side + " chains)");
+  finalize_chains(*rig.skeleton, arm, path + " (" + side + " chains)").take();
   rig.armature = std::move(arm);
 }
 

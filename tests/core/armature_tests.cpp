@@ -108,7 +108,7 @@ std::string error_of(const std::function<void()>& f) {
 TEST(ArmatureChains, BranchedSkeletonFollowsTheChainRules) {
   const Character ch = hand_built(biped(), false);
   const Skeleton& s = ch.skeleton;
-  const Armature a = build_armature(ch);
+  const Armature a = build_armature(ch).take();
   EXPECT_EQ(chain_specs(s, a), kBipedChains);
   EXPECT_EQ(a.pelvis, s.find("Yhips"));
   expect_hierarchy_order(s, a);
@@ -151,7 +151,7 @@ TEST(ArmatureChains, BranchedSkeletonFollowsTheChainRules) {
 
 TEST(ArmatureChains, RootChainEndsAtALeafWhenNothingBranches) {
   const Character ch = hand_built({{"a", "", {0, 1, 0}}, {"b", "a", {0, 1, 0}}, {"c", "b", {0, 1, 0}}}, false);
-  const Armature a = build_armature(ch);
+  const Armature a = build_armature(ch).take();
   EXPECT_EQ(chain_specs(ch.skeleton, a), (std::vector<ChainSpec>{{"a", {"a", "b", "c"}}}));
   EXPECT_EQ(a.pelvis, 2);
   EXPECT_NEAR(a.chains[0].length, 2.0f, 1e-6f);
@@ -172,7 +172,7 @@ std::vector<JointSpec> biped_with_controls() {
 TEST(ArmatureChains, ControlBonesAreSkippedWithoutSplittingChains) {
   const Character ch = hand_built(biped_with_controls(), true);
   const Skeleton& s = ch.skeleton;
-  const Armature a = build_armature(ch);
+  const Armature a = build_armature(ch).take();
   EXPECT_EQ(chain_specs(s, a), kBipedChains);
   EXPECT_EQ(a.pelvis, s.find("Yhips"));
   expect_hierarchy_order(s, a);
@@ -187,7 +187,7 @@ TEST(ArmatureChains, ControlBonesAreSkippedWithoutSplittingChains) {
 TEST(ArmatureChains, WithoutMeshesNothingIsAControlBone) {
   const Character ch = hand_built(biped_with_controls(), false);
   const Skeleton& s = ch.skeleton;
-  const Armature a = build_armature(ch);
+  const Armature a = build_armature(ch).take();
   for (int j = 0; j < s.joint_count(); ++j) EXPECT_EQ(a.control_bone[j], 0) << s.names[j];
   // The IK sub-tree now branches the root, and the pole target splits the leg at the knee.
   EXPECT_EQ(a.chains[0].joints, std::vector<int>{0});
@@ -203,7 +203,7 @@ TEST(ArmatureChains, WithoutMeshesNothingIsAControlBone) {
   const Character meshed = hand_built(biped_with_controls(), true);
   ArmatureOptions keep;
   keep.skip_control_bones = false;
-  EXPECT_EQ(chain_specs(meshed.skeleton, build_armature(meshed, keep)), specs);
+  EXPECT_EQ(chain_specs(meshed.skeleton, build_armature(meshed, keep).take()), specs);
 }
 
 TEST(ArmatureChains, JointsMissingFromTheReferenceAreControlBones) {
@@ -211,7 +211,7 @@ TEST(ArmatureChains, JointsMissingFromTheReferenceAreControlBones) {
   const Character reference = hand_built(biped(), true);
   ArmatureOptions options;
   options.reference = &reference.skeleton;
-  const Armature a = build_armature(ch, options);
+  const Armature a = build_armature(ch, options).take();
   EXPECT_EQ(chain_specs(ch.skeleton, a), kBipedChains);
   for (const char* name : {"Apole_L", "Xik", "Xik_tip"}) EXPECT_EQ(a.control_bone[ch.skeleton.find(name)], 1) << name;
   EXPECT_EQ(a.control_bone[ch.skeleton.find("Vchest")], 0);
@@ -225,7 +225,7 @@ TEST(ArmatureEdits, HandChainsReplaceTheAutomaticOnes) {
   ArmatureOptions options;
   // Listed out of hierarchy order on purpose.
   options.edits.chains = {{"left arm", "Sarm_L", "Ofinger2_L"}, {"head", "Uneck", "Thead"}, {"body", "Zroot", "Vchest"}};
-  const Armature a = build_armature(ch, options);
+  const Armature a = build_armature(ch, options).take();
   EXPECT_EQ(chain_specs(s, a), (std::vector<ChainSpec>{{"body", {"Zroot", "Yhips", "Wspine", "Vchest"}},
                                                         {"head", {"Uneck", "Thead"}},
                                                         {"left arm", {"Sarm_L", "Rforearm_L", "Qhand_L", "Pfinger_L", "Ofinger2_L"}}}));
@@ -236,7 +236,7 @@ TEST(ArmatureEdits, HandChainsReplaceTheAutomaticOnes) {
   EXPECT_NEAR(a.chains[2].length, 0.7f, 1e-6f);
   // A one-joint hand chain (root == end), unnamed: named after its joint.
   options.edits.chains = {{"", "Zroot", "Zroot"}, {"", "Btail", "Btail"}};
-  EXPECT_EQ(chain_specs(s, build_armature(ch, options)), (std::vector<ChainSpec>{{"Zroot", {"Zroot"}}, {"Btail", {"Btail"}}}));
+  EXPECT_EQ(chain_specs(s, build_armature(ch, options).take()), (std::vector<ChainSpec>{{"Zroot", {"Zroot"}}, {"Btail", {"Btail"}}}));
 }
 
 TEST(ArmatureEdits, RenameControlsAndAttach) {
@@ -248,7 +248,7 @@ TEST(ArmatureEdits, RenameControlsAndAttach) {
   options.edits.rename = {{"Sarm_L", "arm.L"}, {"Zroot", "root"}};
   options.edits.controls = {"Btail", "Nthumb_L"};
   options.edits.attach = {{"IKfoot_L", "Gtoe_L"}};
-  const Armature a = build_armature(ch, options);
+  const Armature a = build_armature(ch, options).take();
   std::vector<ChainSpec> expected = kBipedChains;
   expected[0].name = "root";
   expected[3].name = "arm.L";
@@ -282,7 +282,7 @@ TEST(ArmatureEdits, UnknownNamesAreErrorsNamingThem) {
   auto expect_error = [&](const ArmatureEdits& e, const std::string& needle) {
     ArmatureOptions o;
     o.edits = e;
-    const std::string msg = error_of([&] { build_armature(ch, o); });
+    const std::string msg = error_of([&] { build_armature(ch, o).take(); });
     EXPECT_EQ(msg.rfind("handmade.glb", 0), 0u) << msg;
     EXPECT_NE(msg.find(needle), std::string::npos) << msg;
   };
@@ -370,7 +370,7 @@ TEST(ArmatureControlJoints, IkFeetThatFollowTheShinsAreVirtualEnds) {
     SCOPED_TRACE(stretch);
     const Character ch = ik_feet_rig(stretch, 0.0f);
     const Skeleton& s = ch.skeleton;
-    const Armature a = build_armature(ch);
+    const Armature a = build_armature(ch).take();
     EXPECT_EQ(chain_specs(s, a), (std::vector<ChainSpec>{{"Zroot", {"Zroot", "Yhips"}},
                                                          {"Wspine", {"Wspine", "Uneck"}},
                                                          {"Jleg_L", {"Jleg_L", "Iknee_L", "IKfoot_L"}},
@@ -390,7 +390,7 @@ TEST(ArmatureControlJoints, FeetPulledOffOnSomeFramesStillFollowTheirLimbEnd) {
   // wobbling: the foot still sits at its rest distance from the knee, the limb end nearest to it, on
   // most frames, as authored IK stretch leaves it (the Quaternius dinosaurs' feet, 12-42 % of height).
   for (const Character& ch : {ik_feet_rig(3, 0.0f), ik_feet_rig(0, 0.05f)}) {
-    const Armature a = build_armature(ch);
+    const Armature a = build_armature(ch).take();
     EXPECT_EQ(a.control_attach[ch.skeleton.find("IKfoot_L")], ch.skeleton.find("Iknee_L"));
     EXPECT_EQ(a.control_attach[ch.skeleton.find("IKfoot_R")], ch.skeleton.find("Eknee_R"));
   }
@@ -399,7 +399,7 @@ TEST(ArmatureControlJoints, FeetPulledOffOnSomeFramesStillFollowTheirLimbEnd) {
 TEST(ArmatureControlJoints, FeetThatLeaveTheirRestDistanceOrNeverMoveAreNotControlJoints) {
   // Held 10 % of height away from the rest distance on every frame: not attached to the knee.
   for (const Character& ch : {ik_feet_rig(0, 0.0f, 0.1f), ik_feet_rig(0, 0.0f, -0.1f)}) {
-    const Armature a = build_armature(ch);
+    const Armature a = build_armature(ch).take();
     EXPECT_EQ(a.control_attach[ch.skeleton.find("IKfoot_L")], -1);
     EXPECT_EQ(a.chains[0].joints, std::vector<int>{0});  // the feet branch the root
     EXPECT_GE(a.find_chain("IKfoot_L"), 0);
@@ -409,18 +409,18 @@ TEST(ArmatureControlJoints, FeetThatLeaveTheirRestDistanceOrNeverMoveAreNotContr
   still.clips[0].channels.erase(std::remove_if(still.clips[0].channels.begin(), still.clips[0].channels.end(),
                                                [](const Channel& c) { return c.path == ChannelPath::kTranslation; }),
                                 still.clips[0].channels.end());
-  EXPECT_EQ(build_armature(still).control_attach[still.skeleton.find("IKfoot_L")], -1);
+  EXPECT_EQ(build_armature(still).take().control_attach[still.skeleton.find("IKfoot_L")], -1);
   // No clips: nothing to detect from.
   Character no_clips = ik_feet_rig(0, 0.0f);
   no_clips.clips.clear();
-  EXPECT_EQ(build_armature(no_clips).control_attach[no_clips.skeleton.find("IKfoot_L")], -1);
+  EXPECT_EQ(build_armature(no_clips).take().control_attach[no_clips.skeleton.find("IKfoot_L")], -1);
 }
 
 // ---- The real files' chains, written out (checked by eye against METHOD §2 and the data README) ----
 
 std::vector<ChainSpec> chains_of(const std::string& file, const ArmatureOptions& options = {}) {
   const Character ch = load_or_fail(file);
-  return chain_specs(ch.skeleton, build_armature(ch, options));
+  return chain_specs(ch.skeleton, build_armature(ch, options).take());
 }
 
 TEST(ArmatureRealFiles, CmuChains) {
@@ -493,7 +493,7 @@ TEST(ArmatureRealFiles, RigifyHumanChains) {
 TEST(ArmatureRealFiles, RobotExpressiveRootChainControlBonesAndIkFeet) {
   const Character ch = load_or_fail("RobotExpressive.glb");
   const Skeleton& s = ch.skeleton;
-  const Armature a = build_armature(ch);
+  const Armature a = build_armature(ch).take();
   // The root bone carries only controls and the body: the root chain runs on to Body.
   EXPECT_EQ(chain_specs(s, a).front(), (ChainSpec{"Bone", {"Bone", "Body"}}));
   EXPECT_EQ(s.names[a.pelvis], "Body");
@@ -535,7 +535,7 @@ TEST(ArmatureRealFiles, RobotExpressiveRootChainControlBonesAndIkFeet) {
   // which then branches, and the root chain is the root bone alone.
   ArmatureOptions no_detect;
   no_detect.detect_control_joints = false;
-  const Armature b = build_armature(ch, no_detect);
+  const Armature b = build_armature(ch, no_detect).take();
   EXPECT_EQ(b.chains[0].joints, std::vector<int>{0});
   EXPECT_GE(b.find_chain("Foot.L"), 0);
 }
@@ -546,7 +546,7 @@ TEST(ArmatureRealFiles, KayKitHandSlotsAreControlBonesOnlyWithTheMannequinAsRefe
   const Skeleton& s = anim.skeleton;
   ArmatureOptions with_reference;
   with_reference.reference = &mannequin.skeleton;
-  const Armature a = build_armature(anim, with_reference);
+  const Armature a = build_armature(anim, with_reference).take();
   std::vector<ChainSpec> expected = {
       {"root", {"root", "hips"}},
       {"spine", {"spine", "chest"}},
@@ -566,7 +566,7 @@ TEST(ArmatureRealFiles, KayKitHandSlotsAreControlBonesOnlyWithTheMannequinAsRefe
   EXPECT_EQ(chains_of("kaykit_mannequin/manny_med_mod.gltf"), expected);
 
   // Without the reference the animation file (no meshes) has no control bones: handslot ends the arm.
-  const Armature b = build_armature(anim);
+  const Armature b = build_armature(anim).take();
   expected[2].joints.push_back("handslot.l");
   expected[3].joints.push_back("handslot.r");
   EXPECT_EQ(chain_specs(s, b), expected);
@@ -591,7 +591,7 @@ TEST(CanonicalFrame, EveryBundledCharacterFacesPlusZ) {
       reference = load_or_fail(f.reference);
       options.reference = &reference.skeleton;
     }
-    const Rig rig = make_rig(ch, options);
+    const Rig rig = make_rig(ch, options).take();
     expect_axis(rig.frame.up, {0, 1, 0}, "up");
     expect_axis(rig.frame.forward, {0, 0, 1}, "forward");
     expect_axis(rig.frame.left, {1, 0, 0}, "left");
@@ -608,7 +608,7 @@ TEST(CanonicalFrame, EveryBundledCharacterFacesPlusZ) {
 
 TEST(CanonicalFrame, FoxIsLongerThanTallAndStillStandsOnPlusY) {
   const Character fox = load_or_fail("Fox.glb");
-  const Rig rig = make_rig(fox);
+  const Rig rig = make_rig(fox).take();
   float lo = 1e30f, hi = -1e30f;
   for (const glm::vec3& p : rest_positions(fox.skeleton)) lo = std::min(lo, p.z), hi = std::max(hi, p.z);
   EXPECT_GT(hi - lo, rest_height(fox.skeleton));
@@ -622,7 +622,7 @@ TEST(CanonicalFrame, FollowsTheCharacterWhenItsWorldIsRotated) {
     SCOPED_TRACE(file);
     const Character ch = load_or_fail(file);
     const Character turned = testing::with_world_transform(ch, testing::rotation_about({0, 1, 0}, 90.0f));
-    const Rig rig = make_rig(turned);
+    const Rig rig = make_rig(turned).take();
     expect_axis(rig.frame.up, {0, 1, 0}, "up");
     expect_axis(rig.frame.forward, {1, 0, 0}, "forward");  // +Z turned 90 degrees about +Y
     expect_axis(rig.frame.left, {0, 0, -1}, "left");
@@ -632,13 +632,13 @@ TEST(CanonicalFrame, FollowsTheCharacterWhenItsWorldIsRotated) {
     const Character z_up = testing::with_world_transform(ch, testing::y_up_to_z_up());
     CanonicalOptions co;
     co.up = glm::vec3(0, 0, 1);
-    const Rig zr = make_rig(z_up, {}, co);
+    const Rig zr = make_rig(z_up, {}, co).take();
     expect_axis(zr.frame.up, {0, 0, 1}, "up");
     expect_axis(zr.frame.forward, {0, -1, 0}, "forward");
     expect_axis(zr.frame.left, {1, 0, 0}, "left");
     EXPECT_NEAR(zr.frame.height, rest_height(ch.skeleton), 1e-4f * rest_height(ch.skeleton));
     // A rest joint has the same canonical position either way.
-    const Rig base = make_rig(ch);
+    const Rig base = make_rig(ch).take();
     for (int j = 0; j < ch.skeleton.joint_count(); ++j) {
       const glm::vec3 a = base.frame.point(glm::vec3(ch.skeleton.bind_world[j][3]));
       const glm::vec3 b = rig.frame.point(glm::vec3(turned.skeleton.bind_world[j][3]));
@@ -653,7 +653,7 @@ TEST(CanonicalFrame, OverridesWin) {
   const Character ch = load_or_fail("cmu_01_01.bvh");
   CanonicalOptions co;
   co.forward = glm::vec3(-1, 0, 0);
-  const Rig rig = make_rig(ch, {}, co);
+  const Rig rig = make_rig(ch, {}, co).take();
   expect_axis(rig.frame.forward, {-1, 0, 0}, "forward");
   expect_axis(rig.frame.left, {0, 0, 1}, "left");  // left = up x forward
   EXPECT_FALSE(rig.frame.forward_from_cue);

@@ -2,6 +2,7 @@
 // joint names) and §7.10 (a baked clip re-imported plays the same poses at the same times).
 #include <gtest/gtest.h>
 
+#include "../retarget_util.h"
 #include "../test_util.h"
 #include "chainshift/io.h"
 #include "chainshift/retarget.h"
@@ -14,14 +15,14 @@ using testing::data_path;
 
 // World joint positions of cmu_01_01 (every 20th frame) retargeted onto `target_file`.
 std::vector<glm::mat4> retarget_cmu(const Character& source, const CanonicalOptions& source_options, const Character& target) {
-  const Rig rs = make_rig(source, {}, source_options), rt = make_rig(target);
+  const Rig rs = make_rig(source, {}, source_options).take(), rt = make_rig(target).take();
   const ChainMapping m = match_chains(rs, rt);
   const RetargetSettings st;
   const Clip& clip = source.clips[0];
   std::vector<float> times;
   for (size_t k = 0; k < clip.frame_times.size(); k += 20) times.push_back(clip.frame_times[k]);
-  const RetargetPlan plan = compile_plan(rs, rt, m, st, &clip);
-  return world_transforms(target.skeleton, retarget_clip(plan, st, sample_dense(source.skeleton, clip, times)));
+  const RetargetPlan plan = compile_plan(rs, rt, m, st, &clip).take();
+  return world_transforms(target.skeleton, testing::retarget_with(plan, st, sample_dense(source.skeleton, clip, times)));
 }
 
 float worst_distance(const std::vector<glm::mat4>& a, const std::vector<glm::mat4>& b) {
@@ -60,12 +61,12 @@ TEST(Bake, ReimportedClipPlaysTheBakedPosesAtTheSameTimes) {
   const Character source = io::load_character(data_path("cmu_01_01.bvh")).take();
   for (const char* target_file : {"rigify_human.glb", "cesiumman/CesiumMan.gltf"}) {
     const Character target = io::load_character(data_path(target_file)).take();
-    const Rig rs = make_rig(source), rt = make_rig(target);
+    const Rig rs = make_rig(source).take(), rt = make_rig(target).take();
     const ChainMapping m = match_chains(rs, rt);
     const RetargetSettings st;
     const Clip& clip = source.clips[0];
-    const RetargetPlan plan = compile_plan(rs, rt, m, st, &clip);
-    const DenseClip out = retarget_clip(plan, st, sample_dense(source.skeleton, clip));
+    const RetargetPlan plan = compile_plan(rs, rt, m, st, &clip).take();
+    const DenseClip out = testing::retarget_with(plan, st, sample_dense(source.skeleton, clip));
     const Clip baked = clip_from_dense(target.skeleton, clip.name, out);
     testing::TempDir dir;
     for (const char* ext : {".glb", ".gltf"}) {

@@ -52,7 +52,7 @@ class CanonicalEveryCharacter : public ::testing::TestWithParam<FacingCase> {};
 
 TEST_P(CanonicalEveryCharacter, FacesPlusZWithLeftAtPlusXAsLabelled) {
   const Character ch = load_or_fail(GetParam().file);
-  const Rig rig = make_rig(ch);
+  const Rig rig = make_rig(ch).take();
   SCOPED_TRACE(GetParam().kind);
   // Within the 2-degree snap every labelled frame is exact.
   EXPECT_EQ(rig.frame.up, glm::vec3(0, 1, 0));
@@ -76,7 +76,7 @@ TEST_P(CanonicalEveryCharacter, TurnsWithTheCharacterAboutUp) {
     SCOPED_TRACE(std::to_string(turn) + " degrees");
     const glm::mat4 r = testing::rotation_about({0, 1, 0}, turn);
     const Character turned = testing::with_world_transform(ch, r);
-    const Rig rig = make_rig(turned);
+    const Rig rig = make_rig(turned).take();
     const glm::vec3 forward = glm::vec3(r * glm::vec4(0, 0, 1, 0));
     const glm::vec3 left = glm::vec3(r * glm::vec4(1, 0, 0, 0));
     EXPECT_LT(degrees_between(rig.frame.forward, forward), 0.5f);
@@ -97,7 +97,7 @@ INSTANTIATE_TEST_SUITE_P(Files, CanonicalEveryCharacter, ::testing::ValuesIn(kEv
 // head onto the tail: the mirror plane chosen is the sagittal one, whose cost is near zero.
 TEST(CanonicalFrame, FrontAndHindLegsAreNotAMirrorPair) {
   const Character wolf = load_or_fail("quaternius/Wolf.glb");
-  const Rig rig = make_rig(wolf);
+  const Rig rig = make_rig(wolf).take();
   EXPECT_EQ(rig.frame.left, glm::vec3(1, 0, 0));
   EXPECT_LT(rig.frame.symmetry_cost, 1e-3f);
 }

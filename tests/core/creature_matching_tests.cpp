@@ -35,7 +35,7 @@ TEST(CreatureMatching, LegsOntoLegsFrontToFrontLeftToLeftTailOntoTail) {
   std::map<std::string, Rig> rigs;
   for (const char* f : kQuadrupeds) {
     characters[f] = load_or_fail(f);
-    rigs[f] = make_rig(characters[f]);
+    rigs[f] = make_rig(characters[f]).take();
     for (const auto& [part, chain] : labels().at(f).items())
       EXPECT_GE(rigs[f].armature.find_chain(chain.get<std::string>()), 0) << f << ": no chain " << chain << " (" << part << ")";
   }
@@ -88,7 +88,7 @@ TEST(CreatureMatching, NoPairCrossesSides) {
                          "cmu_01_01.bvh"};
   std::map<std::string, Character> characters;
   std::map<std::string, Rig> rigs;
-  for (const char* f : files) characters[f] = load_or_fail(f), rigs[f] = make_rig(characters[f]);
+  for (const char* f : files) characters[f] = load_or_fail(f), rigs[f] = make_rig(characters[f]).take();
   int pairs = 0;
   for (const char* s : files)
     for (const char* t : files) {

@@ -41,7 +41,7 @@ Loaded load_rig(const std::string& file, const char* reference = nullptr, const 
     l.reference = std::make_unique<Character>(load_or_fail(reference));
     ao.reference = &l.reference->skeleton;
   }
-  l.rig = make_rig(*l.character, ao, co);
+  l.rig = make_rig(*l.character, ao, co).take();
   return l;
 }
 
@@ -74,7 +74,7 @@ Rig without_chains(Rig rig, const std::vector<std::string>& names) {
     EXPECT_GT(c, 0) << n;
     rig.armature.chains.erase(rig.armature.chains.begin() + c);
   }
-  finalize_chains(*rig.skeleton, rig.armature, "test");
+  finalize_chains(*rig.skeleton, rig.armature, "test").take();
   return rig;
 }
 
@@ -314,16 +314,16 @@ void expect_same_mappings(const char* target_file, const BodyLabels& target_labe
   const Character cmu = load_or_fail("cmu_01_01.bvh");
   MatchWeights w;
   if (geometry_only) w.name = 0.0f;
-  const Rig base_source = make_rig(cmu);
+  const Rig base_source = make_rig(cmu).take();
   const Character target = load_or_fail(target_file);
-  const Rig t = make_rig(target);
+  const Rig t = make_rig(target).take();
   const ChainMapping base = match_chains(base_source, t, w);
   const std::vector<int> expected = mapping_by_joint(base, base_source);
   std::vector<bool> body(expected.size(), false);
   for (const auto& [part, name] : target_labels.parts()) body[t.armature.find_chain(name)] = true;
   for (const SourceVariant& v : variants_of(cmu)) {
     SCOPED_TRACE(v.what);
-    const Rig s = make_rig(v.character, {}, v.canonical);
+    const Rig s = make_rig(v.character, {}, v.canonical).take();
     ASSERT_EQ(s.armature.chains.size(), base_source.armature.chains.size());
     const ChainMapping m = match_chains(s, t, w);
     const std::vector<int> got = mapping_by_joint(m, s, v.old_of_new);
@@ -361,17 +361,17 @@ TEST(MatchInvariance, CmuOntoRobotDoesNotDependOnAxesUnitsNamesOrOrder) {
 // invariance at any angle; enable once the snap no longer undoes small turns.
 TEST(MatchInvariance, SmallTurnsAreNotSnappedAway) {
   const Character cmu = load_or_fail("cmu_01_01.bvh");
-  const Rig base = make_rig(cmu);
+  const Rig base = make_rig(cmu).take();
   for (float degrees : {5.0f, 10.0f, 14.0f}) {
     SCOPED_TRACE(degrees);
     const glm::mat4 turn = testing::rotation_about({0, 1, 0}, degrees);
     const Character turned = testing::with_world_transform(cmu, turn);
-    const Rig s = make_rig(turned);
+    const Rig s = make_rig(turned).take();
     const glm::vec3 facing = glm::vec3(turn * glm::vec4(base.frame.forward, 0.0f));
     EXPECT_GT(glm::dot(s.frame.forward, facing), std::cos(glm::radians(0.5f)));
     for (const char* target_file : {"rigify_human.glb", "RobotExpressive.glb"}) {
       const Character target = load_or_fail(target_file);
-      const Rig t = make_rig(target);
+      const Rig t = make_rig(target).take();
       EXPECT_EQ(mapping_by_joint(match_chains(s, t), s), mapping_by_joint(match_chains(base, t), base)) << target_file;
     }
   }
@@ -379,12 +379,12 @@ TEST(MatchInvariance, SmallTurnsAreNotSnappedAway) {
 
 TEST(MatchInvariance, FoxOntoItselfAndOntoARenamedCopy) {
   const Character fox = load_or_fail("Fox.glb");
-  const Rig rig = make_rig(fox);
+  const Rig rig = make_rig(fox).take();
   const ChainMapping self = match_chains(rig, rig);
   for (size_t c = 0; c < self.pairs.size(); ++c) EXPECT_EQ(self.source_of(static_cast<int>(c)), static_cast<int>(c));
 
   const testing::Relabelled copy = testing::renamed_and_reordered(fox);
-  const Rig renamed = make_rig(copy.character);
+  const Rig renamed = make_rig(copy.character).take();
   ASSERT_EQ(renamed.armature.chains.size(), rig.armature.chains.size());
   for (const auto& [source, target, source_map, target_map] :
        {std::tuple{&rig, &renamed, std::vector<int>{}, copy.old_of_new}, std::tuple{&renamed, &rig, copy.old_of_new, std::vector<int>{}}}) {
@@ -564,23 +564,23 @@ TEST(NameSimilarity, CompoundNamesShareATokenPart) {
 }
 
 TEST(ParseWeights, ParsesAndRejectsJunk) {
-  const MatchWeights w = parse_weights("root=2,end=0.5,dir=1.5,median=0,name=0.25,min=2.5");
+  const MatchWeights w = parse_weights("root=2,end=0.5,dir=1.5,median=0,name=0.25,min=2.5").take();
   EXPECT_FLOAT_EQ(w.root, 2.0f);
   EXPECT_FLOAT_EQ(w.end, 0.5f);
   EXPECT_FLOAT_EQ(w.dir, 1.5f);
   EXPECT_FLOAT_EQ(w.median, 0.0f);
   EXPECT_FLOAT_EQ(w.name, 0.25f);
   EXPECT_FLOAT_EQ(w.min_score, 2.5f);
-  const MatchWeights some = parse_weights("min_score=3");
+  const MatchWeights some = parse_weights("min_score=3").take();
   EXPECT_FLOAT_EQ(some.min_score, 3.0f);
   EXPECT_FLOAT_EQ(some.root, MatchWeights{}.root);
   EXPECT_FLOAT_EQ(some.name, MatchWeights{}.name);
-  const MatchWeights empty = parse_weights("");
+  const MatchWeights empty = parse_weights("").take();
   EXPECT_FLOAT_EQ(empty.min_score, MatchWeights{}.min_score);
   for (const char* junk : {"root", "root=", "root=abc", "root=1x", "root=nan", "root=inf", "elbow=1", "=1", "root=1;end=2"}) {
     bool threw = false;
     try {
-      parse_weights(junk);
+      parse_weights(junk).take();
     } catch (const Error& e) {
       threw = true;
       EXPECT_NE(std::string(e.what()).find("--weights"), std::string::npos) << e.what();

@@ -9,6 +9,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "../retarget_util.h"
 #include "../test_util.h"
 #include "chainshift/io.h"
 #include "chainshift/metrics.h"
@@ -37,9 +38,9 @@ TEST(RetargetIdentity, EveryBundledClipOntoItsOwnCharacterReproducesIt) {
     const RetargetSettings settings;
     const float height = rest_height(s);
     for (const Clip& clip : c->character.clips) {
-      const RetargetPlan plan = compile_plan(c->rig, c->rig, m, settings, &clip);
+      const RetargetPlan plan = compile_plan(c->rig, c->rig, m, settings, &clip).take();
       const DenseClip src = sample_dense(s, clip);
-      const DenseClip out = retarget_clip(plan, settings, src);
+      const DenseClip out = testing::retarget_with(plan, settings, src);
       const auto ws = world_transforms(s, src), wo = world_transforms(s, out);
       float worst = 0.0f;
       for (int f = 0; f < src.frames; ++f)
@@ -62,8 +63,8 @@ TEST(RetargetSameMotion, CesiumManBvhOntoCesiumManGltfReproducesItsWalk) {
   const ChainMapping m = match_chains(src->rig, dst->rig);
   const RetargetSettings settings;
   const Clip& clip = src->character.clips[0];
-  const RetargetPlan plan = compile_plan(src->rig, dst->rig, m, settings, &clip);
-  const DenseClip out = retarget_clip(plan, settings, sample_dense(src->character.skeleton, clip));
+  const RetargetPlan plan = compile_plan(src->rig, dst->rig, m, settings, &clip).take();
+  const DenseClip out = testing::retarget_with(plan, settings, sample_dense(src->character.skeleton, clip));
   std::vector<float> times(out.frames);
   for (int k = 0; k < out.frames; ++k) times[k] = (k + 1) / 24.0f;
   const Skeleton& ts = dst->character.skeleton;
@@ -84,8 +85,8 @@ TEST(RetargetSameMotion, FoxRunBvhOntoFoxReproducesRunOnItsKeyTimes) {
   const ChainMapping m = match_chains(src->rig, dst->rig);
   const RetargetSettings settings;
   const Clip& clip = src->character.clips[0];
-  const RetargetPlan plan = compile_plan(src->rig, dst->rig, m, settings, &clip);
-  const DenseClip out = retarget_clip(plan, settings, sample_dense(src->character.skeleton, clip));
+  const RetargetPlan plan = compile_plan(src->rig, dst->rig, m, settings, &clip).take();
+  const DenseClip out = testing::retarget_with(plan, settings, sample_dense(src->character.skeleton, clip));
   const Skeleton& ts = dst->character.skeleton;
   const Clip& run = dst->character.clips[dst->character.find_clip("Run")];
   std::vector<float> times(out.frames);
@@ -145,7 +146,7 @@ TEST(ChainScaling, OffsetsScaleByOneMinusDTimesTheLengthRatio) {
   const Character source = stick_figure(2.0f), target = stick_figure(1.0f);
   CanonicalOptions co;
   co.forward = glm::vec3(0, 0, 1);
-  const Rig rs = make_rig(source, {}, co), rt = make_rig(target, {}, co);
+  const Rig rs = make_rig(source, {}, co).take(), rt = make_rig(target, {}, co).take();
   const ChainMapping m = match_chains(rs, rt);
   const int arm_s = rs.armature.find_chain("arm.L"), arm_t = rt.armature.find_chain("arm.L");
   ASSERT_EQ(m.pairs[arm_t].source_chain, arm_s);
@@ -172,8 +173,8 @@ TEST(ChainScaling, OffsetsScaleByOneMinusDTimesTheLengthRatio) {
     arm.d = d;
     arm.iterations = 64;
     st.chains["arm.L"] = arm;
-    const RetargetPlan plan = compile_plan(rs, rt, m, st);
-    const DenseClip out = retarget_clip(plan, st, frames, 1);
+    const RetargetPlan plan = compile_plan(rs, rt, m, st).take();
+    const DenseClip out = testing::retarget_with(plan, st, frames, 1);
     const auto tw = world_transforms(target.skeleton, out);
     const glm::vec3 offset = glm::vec3(tw[5][3]) - glm::vec3(tw[3][3]);
     EXPECT_NEAR(glm::length(offset), 0.8f * factor, 1e-4f * 2.0f) << "d = " << d;
@@ -204,14 +205,14 @@ TEST(RetargetBindFrames, RotatedJointFramesGiveTheSameWorldBoneDirections) {
     s.node_local[j] = s.rest_local[j];
   }
   rotated.clips.clear();
-  const Rig rr = make_rig(rotated);
+  const Rig rr = make_rig(rotated).take();
   const Clip& clip = src->character.clips[0];
   const DenseClip frames = sample_dense_at_rate(src->character.skeleton, clip, 10.0f);
   const RetargetSettings st;
   auto run = [&](const Rig& target) {
     const ChainMapping m = match_chains(src->rig, target);
-    const RetargetPlan plan = compile_plan(src->rig, target, m, st, &clip);
-    return world_transforms(*target.skeleton, retarget_clip(plan, st, frames));
+    const RetargetPlan plan = compile_plan(src->rig, target, m, st, &clip).take();
+    return world_transforms(*target.skeleton, testing::retarget_with(plan, st, frames));
   };
   const auto a = run(dst->rig), b = run(rr);
   const float height = rest_height(s);
@@ -290,8 +291,8 @@ TEST_P(RealPairs, BoneLengthsHandsFeetFloorAndLimbDirections) {
   for (IkMode mode : {IkMode::kOff, IkMode::kAuto}) {
     RetargetSettings st;
     st.defaults.ik = mode;
-    const RetargetPlan plan = compile_plan(src->rig, dst->rig, m, st, &clip);
-    const DenseClip out = retarget_clip(plan, st, frames);
+    const RetargetPlan plan = compile_plan(src->rig, dst->rig, m, st, &clip).take();
+    const DenseClip out = testing::retarget_with(plan, st, frames);
     const auto tw = world_transforms(ts, out);
     const char* label = mode == IkMode::kOff ? "IK off" : "IK auto";
     // Bone lengths of the target unchanged.
@@ -351,7 +352,7 @@ TEST_P(RealPairs, BoneLengthsHandsFeetFloorAndLimbDirections) {
     std::sort(reach.begin(), reach.end());
     const float reach95 = reach.empty() ? 0.0f : reach[reach.size() * 95 / 100];
     // Limb directions follow the source's.
-    const DirectionReport r = limb_direction_errors(src->rig, sw, labels_for(p.source), dst->rig, tw, labels_for(p.target), out.frames);
+    const DirectionReport r = limb_direction_errors(src->rig, sw, labels_for(p.source), dst->rig, tw, labels_for(p.target), out.frames).take();
     std::printf("%s -> %s (%s): limb directions mean %.2f / p95 %.2f deg, bones %.2g, feet vs scaled goal p95 %.3f of leg length, floor: %d of %d contact frames within 3%% (worst %.3f of height)\n",
                 p.source.c_str(), p.target.c_str(), label, r.mean_deg, r.p95_deg, bone_error / ht, reach95, grounded, contact, worst_float / ht);
     if (mode == IkMode::kOff) {
@@ -406,8 +407,8 @@ TEST(ControlJoints, RobotFeetKeepTheirRestOffsetFromTheLegs) {
   const ChainMapping m = match_chains(src->rig, dst->rig);
   const RetargetSettings st;
   const Clip& clip = src->character.clips[0];
-  const RetargetPlan plan = compile_plan(src->rig, dst->rig, m, st, &clip);
-  const DenseClip out = retarget_clip(plan, st, sample_dense(src->character.skeleton, clip));
+  const RetargetPlan plan = compile_plan(src->rig, dst->rig, m, st, &clip).take();
+  const DenseClip out = testing::retarget_with(plan, st, sample_dense(src->character.skeleton, clip));
   const auto tw = world_transforms(ts, out);
   const int n = ts.joint_count();
   float worst = 0.0f, travel = 0.0f;
@@ -432,20 +433,25 @@ TEST(RealTime, SettingsChangeBetweenFramesWithoutRecompiling) {
   const ChainMapping m = match_chains(src->rig, dst->rig);
   RetargetSettings st;
   const Clip& clip = src->character.clips[0];
-  const RetargetPlan plan = compile_plan(src->rig, dst->rig, m, st, &clip);
+  RetargetPlan plan = compile_plan(src->rig, dst->rig, m, st, &clip).take();
   const DenseClip frames = sample_dense_at_rate(src->character.skeleton, clip, 2.0f);
   FrameScratch scratch;
   scratch.reserve(plan);
   std::vector<Transform> a(plan.target_joints), b(plan.target_joints);
-  retarget_frame(plan, st, frames.frame(10), frames.ancestor_world[10], a, scratch);
+  retarget_frame(plan, frames.frame(10), frames.ancestor_world[10], a, scratch).take();
   st.root.in_place = true;
   st.defaults.ik = IkMode::kOff;
-  retarget_frame(plan, st, frames.frame(10), frames.ancestor_world[10], b, scratch);
+  apply_settings(plan, st);  // no recompilation
+  retarget_frame(plan, frames.frame(10), frames.ancestor_world[10], b, scratch).take();
   const int pelvis = plan.target_pelvis;
   EXPECT_GT(glm::length(a[pelvis].translation - b[pelvis].translation), 1e-3f);
-  // Same settings again: the same pose (no state carried between frames).
+  // The same as a plan compiled with those settings, bit for bit.
+  const RetargetPlan fresh = compile_plan(src->rig, dst->rig, m, st, &clip).take();
   std::vector<Transform> c(plan.target_joints);
-  retarget_frame(plan, st, frames.frame(10), frames.ancestor_world[10], c, scratch);
+  retarget_frame(fresh, frames.frame(10), frames.ancestor_world[10], c, scratch).take();
+  for (int j = 0; j < plan.target_joints; ++j) EXPECT_EQ(b[j].translation, c[j].translation);
+  // Same settings again: the same pose (no state carried between frames).
+  retarget_frame(plan, frames.frame(10), frames.ancestor_world[10], c, scratch).take();
   for (int j = 0; j < plan.target_joints; ++j) EXPECT_EQ(b[j].rotation, c[j].rotation);
 }
 

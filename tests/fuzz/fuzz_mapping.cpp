@@ -8,7 +8,7 @@
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   static const chainshift::Character character = chainshift::io::read_bvh(CHAINSHIFT_FUZZ_RIG).take();
-  static const chainshift::Rig rig = chainshift::make_rig(character);
+  static const chainshift::Rig rig = chainshift::make_rig(character).take();
   const std::string path = chainshift::fuzz::write_input("mapping.json", data, size);
   chainshift::Rig source = rig, target = rig;  // read_mapping replaces their chains
   chainshift::fuzz::expect_clean(chainshift::io::read_mapping(path, source, target), path);

@@ -22,12 +22,21 @@
 #include <glm/gtc/quaternion.hpp>
 
 #include "../loaded_rig.h"
+#include "../retarget_util.h"
 #include "../test_util.h"
 #include "chainshift/gpu.h"
 #include "chainshift/io.h"
 #include "chainshift/retarget.h"
 
 namespace chainshift {
+
+namespace testing {
+// add_plan with `settings` applied to a copy of the plan (the settings the CPU side is run with).
+inline int add_with(gpu::VulkanRetargeter& r, const RetargetPlan& plan, const RetargetSettings& settings) {
+  return r.add_plan(with_settings(plan, settings)).take();
+}
+}  // namespace testing
+
 namespace {
 
 using testing::data_path;
@@ -69,7 +78,7 @@ SharedGpu& shared() {
     if (c) {
       s.context.emplace(std::move(c).take());
       const auto t1 = std::chrono::steady_clock::now();
-      s.retargeter = std::make_unique<gpu::VulkanRetargeter>(*s.context);
+      s.retargeter = std::make_unique<gpu::VulkanRetargeter>(gpu::VulkanRetargeter::create(*s.context).take());
       const auto t2 = std::chrono::steady_clock::now();
       std::printf("GPU tests on '%s'%s, validation layer on: context %.0f ms, pipeline (created and warmed) %.0f ms\n",
                   s.context->device_name().c_str(), s.context->is_cpu_device() ? " (CPU implementation)" : "",
@@ -240,12 +249,12 @@ struct CaseRun {
 CaseRun run_both(gpu::VulkanRetargeter& gpu, const Case& c) {
   CaseRun r;
   const ChainMapping m = match_chains(c.source->rig, c.target->rig);
-  r.plan = compile_plan(c.source->rig, c.target->rig, m, c.settings, c.clip);
+  r.plan = compile_plan(c.source->rig, c.target->rig, m, c.settings, c.clip).take();
   r.frames = sample_dense(c.source->character.skeleton, *c.clip);
-  r.cpu = retarget_clip(r.plan, c.settings, r.frames);
-  const int id = gpu.add_plan(r.plan, c.settings);
+  r.cpu = testing::retarget_with(r.plan, c.settings, r.frames);
+  const int id = testing::add_with(gpu, r.plan, c.settings);
   EXPECT_TRUE(gpu.on_gpu(id)) << c.label << ": " << gpu.fallback_reason(id);
-  auto out = gpu.run({{id, &r.frames, 0, -1}});
+  auto out = gpu.run({{id, &r.frames, 0, -1}}).take();
   EXPECT_EQ(gpu.last_run().gpu_jobs, 1);
   if (std::getenv("CHAINSHIFT_GPU_TIMES"))
     std::printf("  %s: %d frames, GPU %.1f ms (upload %.1f, download %.1f)\n", c.label.c_str(), r.frames.frames,
@@ -264,8 +273,9 @@ Difference run_case(gpu::VulkanRetargeter& gpu, const Case& c) {
 // more than the tolerance is ill-conditioned (an IK goal on the reach boundary, where FABRIK jumps
 // between "straight" and "not converged"; a straight chain that must bend, whose bending direction
 // is set by rounding), and no float32 implementation can be held to the tolerance there.
-Difference cpu_sensitivity(const RetargetPlan& plan, const RetargetSettings& st, const DenseClip& frames, int f,
+Difference cpu_sensitivity(const RetargetPlan& compiled, const RetargetSettings& st, const DenseClip& frames, int f,
                            const Skeleton& target) {
+  const RetargetPlan plan = testing::with_settings(compiled, st);
   FrameScratch scratch;
   scratch.reserve(plan);
   DenseClip base;
@@ -274,7 +284,7 @@ Difference cpu_sensitivity(const RetargetPlan& plan, const RetargetSettings& st,
   base.times = {0.0f};
   base.local.resize(plan.target_joints);
   base.ancestor_world = {plan.target_ancestor[0]};
-  retarget_frame(plan, st, frames.frame(f), frames.ancestor_world[f], base.local, scratch);
+  retarget_frame(plan, frames.frame(f), frames.ancestor_world[f], base.local, scratch).take();
   Difference worst;
   std::mt19937 rng(static_cast<unsigned>(f));
   std::uniform_real_distribution<float> u(-1.0f, 1.0f);
@@ -290,7 +300,7 @@ Difference cpu_sensitivity(const RetargetPlan& plan, const RetargetSettings& st,
     const float scale = 1.0f + (trial % 2 ? 2e-6f : -2e-6f);
     const glm::mat4 ancestor = glm::scale(frames.ancestor_world[f], glm::vec3(scale));
     DenseClip moved = base;
-    retarget_frame(plan, st, source, ancestor, moved.local, scratch);
+    retarget_frame(plan, source, ancestor, moved.local, scratch).take();
     const Difference d = compare(target, base, moved);
     worst.position = std::max(worst.position, d.position);
     worst.rotation = std::max(worst.rotation, d.rotation);
@@ -471,10 +481,10 @@ TEST_F(Gpu, BatchOfMixedTargetsAndClipsInOneSubmissionEqualsTheCpuJobByJob) {
   auto add = [&](const Loaded& s, const Loaded& t, const Clip& clip, RetargetSettings st = {}) {
     auto c = std::make_unique<PlanCase>();
     c->source = &s, c->target = &t, c->clip = &clip, c->settings = st;
-    c->plan = compile_plan(s.rig, t.rig, match_chains(s.rig, t.rig), st, &clip);
+    c->plan = compile_plan(s.rig, t.rig, match_chains(s.rig, t.rig), st, &clip).take();
     c->frames = sample_dense(s.character.skeleton, clip);
-    c->cpu = retarget_clip(c->plan, st, c->frames);
-    c->id = retargeter().add_plan(c->plan, st);
+    c->cpu = testing::retarget_with(c->plan, st, c->frames);
+    c->id = testing::add_with(retargeter(), c->plan, st);
     cases.push_back(std::move(c));
   };
   for (const RealPair& p : kRealPairs) {
@@ -513,7 +523,7 @@ TEST_F(Gpu, BatchOfMixedTargetsAndClipsInOneSubmissionEqualsTheCpuJobByJob) {
   for (size_t k : order) shuffled.push_back(jobs[k]);
   ASSERT_GE(shuffled.size(), 50u);
 
-  const auto out = retargeter().run(shuffled);
+  const auto out = retargeter().run(shuffled).take();
   const gpu::RunStats& stats = retargeter().last_run();
   EXPECT_EQ(stats.submissions, 1);
   EXPECT_EQ(stats.gpu_jobs, static_cast<int>(shuffled.size()));
@@ -538,18 +548,18 @@ TEST_F(Gpu, BatchOfMixedTargetsAndClipsInOneSubmissionEqualsTheCpuJobByJob) {
 TEST_F(Gpu, FewGroupsPerPassRunSeveralPassesInOneSubmission) {
   gpu::RetargeterOptions o;
   o.max_groups_per_pass = 2;
-  gpu::VulkanRetargeter small(context(), o);
+  gpu::VulkanRetargeter small = gpu::VulkanRetargeter::create(context(), o).take();
   const Loaded& s = character("cmu_01_01.bvh");
   const Loaded& t = character("rigify_human.glb");
   const RetargetSettings st;
   const Clip& clip = s.character.clips[0];
-  const RetargetPlan plan = compile_plan(s.rig, t.rig, match_chains(s.rig, t.rig), st, &clip);
+  const RetargetPlan plan = compile_plan(s.rig, t.rig, match_chains(s.rig, t.rig), st, &clip).take();
   const DenseClip frames = sample_dense_at_rate(s.character.skeleton, clip, 30.0f);
-  const int id = small.add_plan(plan, st);
-  const auto out = small.run({{id, &frames, 0, -1}, {id, &frames, 5, 100}});
+  const int id = testing::add_with(small, plan, st);
+  const auto out = small.run({{id, &frames, 0, -1}, {id, &frames, 5, 100}}).take();
   EXPECT_EQ(small.last_run().submissions, 1);
   EXPECT_GT(small.last_run().passes, 10);
-  const DenseClip cpu = retarget_clip(plan, st, frames);
+  const DenseClip cpu = testing::retarget_with(plan, st, frames);
   EXPECT_GPU_MATCHES_CPU("all frames", compare(t.character.skeleton, cpu, out[0]));
   EXPECT_GPU_MATCHES_CPU("frames 5+100", compare(t.character.skeleton, slice(cpu, 5, 100), out[1]));
 }
@@ -564,38 +574,38 @@ TEST_F(Gpu, CcdAndJacobianChainsRunOnTheCpuAndSaySo) {
   std::vector<std::string> said;
   gpu::RetargeterOptions o;
   o.log = [&](const std::string& m) { said.push_back(m); };
-  gpu::VulkanRetargeter r(context(), o);
+  gpu::VulkanRetargeter r = gpu::VulkanRetargeter::create(context(), o).take();
   RetargetSettings fabrik;
-  const RetargetPlan plan = compile_plan(s.rig, t.rig, match_chains(s.rig, t.rig), fabrik, &clip);
-  const int on_gpu = r.add_plan(plan, fabrik);
+  const RetargetPlan plan = compile_plan(s.rig, t.rig, match_chains(s.rig, t.rig), fabrik, &clip).take();
+  const int on_gpu = testing::add_with(r, plan, fabrik);
   for (Solver solver : {Solver::kCcd, Solver::kJacobian}) {
     RetargetSettings st;
     st.defaults.solver = solver;
     said.clear();
-    const int id = r.add_plan(plan, st);
+    const int id = testing::add_with(r, plan, st);
     EXPECT_FALSE(r.on_gpu(id));
     EXPECT_NE(r.fallback_reason(id).find(solver == Solver::kCcd ? "CCD" : "Jacobian"), std::string::npos) << r.fallback_reason(id);
     ASSERT_EQ(said.size(), 1u);
     EXPECT_NE(said[0].find("runs on the CPU"), std::string::npos) << said[0];
     // Mixed with a GPU job in one run: the CPU job equals retarget_clip exactly, and the run says so.
-    const auto out = r.run({{id, &frames, 0, -1}, {on_gpu, &frames, 0, -1}});
+    const auto out = r.run({{id, &frames, 0, -1}, {on_gpu, &frames, 0, -1}}).take();
     EXPECT_EQ(r.last_run().cpu_jobs, 1);
     EXPECT_EQ(r.last_run().gpu_jobs, 1);
     ASSERT_EQ(said.size(), 2u);
     EXPECT_NE(said[1].find("run on the CPU, not the GPU"), std::string::npos) << said[1];
-    const DenseClip cpu = retarget_clip(plan, st, frames);
+    const DenseClip cpu = testing::retarget_with(plan, st, frames);
     ASSERT_EQ(out[0].local.size(), cpu.local.size());
     for (size_t k = 0; k < cpu.local.size(); ++k) {
       ASSERT_EQ(out[0].local[k].translation, cpu.local[k].translation) << k;
       ASSERT_EQ(out[0].local[k].rotation, cpu.local[k].rotation) << k;
     }
-    EXPECT_GPU_MATCHES_CPU("FABRIK job beside it", compare(t.character.skeleton, retarget_clip(plan, fabrik, frames), out[1]));
+    EXPECT_GPU_MATCHES_CPU("FABRIK job beside it", compare(t.character.skeleton, testing::retarget_with(plan, fabrik, frames), out[1]));
   }
   // A solver setting on a chain whose IK is off changes nothing: still the GPU.
   RetargetSettings off;
   off.defaults.ik = IkMode::kOff;
   off.defaults.solver = Solver::kCcd;
-  EXPECT_TRUE(r.on_gpu(r.add_plan(plan, off)));
+  EXPECT_TRUE(r.on_gpu(testing::add_with(r, plan, off)));
 }
 
 // ---- degenerate inputs ----
@@ -658,7 +668,7 @@ TEST_F(Gpu, DegenerateInputsGiveTheCpuResultsWithoutNaN) {
   const Character source = stick_figure(1.6f, true), target = stick_figure(1.0f, true);
   CanonicalOptions co;
   co.forward = glm::vec3(0, 0, 1);
-  const Rig rs = make_rig(source, {}, co), rt = make_rig(target, {}, co);
+  const Rig rs = make_rig(source, {}, co).take(), rt = make_rig(target, {}, co).take();
   const ChainMapping m = match_chains(rs, rt);
   // Frames: random rotations on every joint, the hips also translated; frame 0 is the rest pose
   // (straight limbs: parallel bone vectors).
@@ -684,7 +694,7 @@ TEST_F(Gpu, DegenerateInputsGiveTheCpuResultsWithoutNaN) {
   RetargetSettings st;
   st.defaults.ik = IkMode::kOn;
   st.defaults.iterations = 32;
-  const RetargetPlan plan = compile_plan(rs, rt, m, st);
+  const RetargetPlan plan = compile_plan(rs, rt, m, st).take();
   ASSERT_FALSE(plan.ik_chains.empty());
   // Goals as compiled, unreachable (10x the offsets) and at the chain root (k = 0).
   std::vector<std::pair<std::string, RetargetPlan>> plans = {{"as compiled", plan}};
@@ -694,10 +704,10 @@ TEST_F(Gpu, DegenerateInputsGiveTheCpuResultsWithoutNaN) {
   for (auto& c : plans.back().second.ik_chains) c.length_ratio = 0.0f;
   Worst worst;
   for (const auto& [name, p] : plans) {
-    const DenseClip cpu = retarget_clip(p, st, frames);
-    const int id = retargeter().add_plan(p, st);
+    const DenseClip cpu = testing::retarget_with(p, st, frames);
+    const int id = testing::add_with(retargeter(), p, st);
     ASSERT_TRUE(retargeter().on_gpu(id));
-    const auto out = retargeter().run({{id, &frames, 0, -1}});
+    const auto out = retargeter().run({{id, &frames, 0, -1}}).take();
     const Difference d = compare(target.skeleton, cpu, out[0]);
     EXPECT_GPU_MATCHES_CPU(name, d);
     for (const Transform& t : cpu.local) ASSERT_TRUE(std::isfinite(t.rotation.w) && std::isfinite(t.translation.x)) << name << ": CPU NaN";
@@ -712,22 +722,22 @@ TEST_F(Gpu, InvalidJobsAreErrorsBeforeAnyWork) {
   const Loaded& s = character("fox_run.bvh");
   const Loaded& t = character("Fox.glb");
   const RetargetSettings st;
-  const RetargetPlan plan = compile_plan(s.rig, t.rig, match_chains(s.rig, t.rig), st, &s.character.clips[0]);
-  const int id = retargeter().add_plan(plan, st);
+  const RetargetPlan plan = compile_plan(s.rig, t.rig, match_chains(s.rig, t.rig), st, &s.character.clips[0]).take();
+  const int id = testing::add_with(retargeter(), plan, st);
   const DenseClip frames = sample_dense(s.character.skeleton, s.character.clips[0]);
   const DenseClip wrong = sample_dense(t.character.skeleton, t.character.clips[0]);
-  EXPECT_THROW(retargeter().run({{id + 1000, &frames, 0, -1}}), Error);
-  EXPECT_THROW(retargeter().run({{id, nullptr, 0, -1}}), Error);
-  EXPECT_THROW(retargeter().run({{id, &wrong, 0, -1}}), Error);
-  EXPECT_THROW(retargeter().run({{id, &frames, 0, frames.frames + 1}}), Error);
-  EXPECT_THROW(retargeter().run({{id, &frames, -1, 2}}), Error);
-  EXPECT_THROW(retargeter().run({{id, &frames, std::numeric_limits<int>::max(), 1}}), Error);  // no int overflow
-  EXPECT_THROW(retargeter().run({{id, &frames, 1, std::numeric_limits<int>::max()}}), Error);
+  EXPECT_THROW(retargeter().run({{id + 1000, &frames, 0, -1}}).take(), Error);
+  EXPECT_THROW(retargeter().run({{id, nullptr, 0, -1}}).take(), Error);
+  EXPECT_THROW(retargeter().run({{id, &wrong, 0, -1}}).take(), Error);
+  EXPECT_THROW(retargeter().run({{id, &frames, 0, frames.frames + 1}}).take(), Error);
+  EXPECT_THROW(retargeter().run({{id, &frames, -1, 2}}).take(), Error);
+  EXPECT_THROW(retargeter().run({{id, &frames, std::numeric_limits<int>::max(), 1}}).take(), Error);  // no int overflow
+  EXPECT_THROW(retargeter().run({{id, &frames, 1, std::numeric_limits<int>::max()}}).take(), Error);
   // An empty job and an empty batch are fine.
-  const auto out = retargeter().run({{id, &frames, 3, 0}});
+  const auto out = retargeter().run({{id, &frames, 3, 0}}).take();
   ASSERT_EQ(out.size(), 1u);
   EXPECT_EQ(out[0].frames, 0);
-  EXPECT_TRUE(retargeter().run({}).empty());
+  EXPECT_TRUE(retargeter().run({}).take().empty());
 }
 
 // ---- devices ----
@@ -752,7 +762,7 @@ TEST_F(Gpu, PipelineCacheIsWrittenAndReadBack) {
     o.pipeline_cache_path = path;
     o.on_validation_message = [](const std::string&) { ++g_validation_messages; };
     auto c = gpu::Context::create(o).take();
-    gpu::VulkanRetargeter r(c);
+    gpu::VulkanRetargeter r = gpu::VulkanRetargeter::create(c).take();
     if (round == 1) {
       EXPECT_GT(std::filesystem::file_size(path), 0u);
     }
@@ -837,16 +847,16 @@ TEST_F(Gpu, EmbeddingBorrowsTheHostsInstanceAndDevice) {
     gpu::Context c = std::move(borrowed).take();
     EXPECT_FALSE(c.owns_device());
     EXPECT_EQ(c.device(), host.device);
-    gpu::VulkanRetargeter r(c);
+    gpu::VulkanRetargeter r = gpu::VulkanRetargeter::create(c).take();
     const Loaded& s = character("cmu_01_01.bvh");
     const Loaded& t = character("cesiumman/CesiumMan.gltf");
     const RetargetSettings st;
     const Clip& clip = s.character.clips[0];
-    const RetargetPlan plan = compile_plan(s.rig, t.rig, match_chains(s.rig, t.rig), st, &clip);
+    const RetargetPlan plan = compile_plan(s.rig, t.rig, match_chains(s.rig, t.rig), st, &clip).take();
     const DenseClip frames = sample_dense_at_rate(s.character.skeleton, clip, 30.0f);
-    const int id = r.add_plan(plan, st);
-    const DenseClip cpu = retarget_clip(plan, st, frames);
-    const auto out = r.run({{id, &frames, 0, -1}});
+    const int id = testing::add_with(r, plan, st);
+    const DenseClip cpu = testing::retarget_with(plan, st, frames);
+    const auto out = r.run({{id, &frames, 0, -1}}).take();
     EXPECT_GPU_MATCHES_CPU("borrowed device, run()", compare(t.character.skeleton, cpu, out[0]));
 
     // The host records the work into its own command buffer and submits it with its own fence.
@@ -863,25 +873,25 @@ TEST_F(Gpu, EmbeddingBorrowsTheHostsInstanceAndDevice) {
     auto fi = vk_struct<VkFenceCreateInfo>(VK_STRUCTURE_TYPE_FENCE_CREATE_INFO);
     VkFence fence = VK_NULL_HANDLE;
     ASSERT_EQ(vkCreateFence(host.device, &fi, nullptr, &fence), VK_SUCCESS);
-    r.stage({{id, &frames, 10, 50}, {id, &frames, 0, -1}});
-    EXPECT_THROW(r.run({{id, &frames, 0, -1}}), Error);  // one staged batch at a time
+    r.stage({{id, &frames, 10, 50}, {id, &frames, 0, -1}}).take();
+    EXPECT_THROW(r.run({{id, &frames, 0, -1}}).take(), Error);  // one staged batch at a time
     auto bi = vk_struct<VkCommandBufferBeginInfo>(VK_STRUCTURE_TYPE_COMMAND_BUFFER_BEGIN_INFO);
     ASSERT_EQ(vkBeginCommandBuffer(cmd, &bi), VK_SUCCESS);
-    r.record(cmd);
+    r.record(cmd).take();
     ASSERT_EQ(vkEndCommandBuffer(cmd), VK_SUCCESS);
     auto si = vk_struct<VkSubmitInfo>(VK_STRUCTURE_TYPE_SUBMIT_INFO);
     si.commandBufferCount = 1;
     si.pCommandBuffers = &cmd;
     ASSERT_EQ(vkQueueSubmit(host.queue, 1, &si, fence), VK_SUCCESS);
     ASSERT_EQ(vkWaitForFences(host.device, 1, &fence, VK_TRUE, UINT64_MAX), VK_SUCCESS);
-    const auto recorded = r.collect();
+    const auto recorded = r.collect().take();
     ASSERT_EQ(recorded.size(), 2u);
     EXPECT_GPU_MATCHES_CPU("host-recorded, frames 10+50", compare(t.character.skeleton, slice(cpu, 10, 50), recorded[0]));
     EXPECT_GPU_MATCHES_CPU("host-recorded, all frames", compare(t.character.skeleton, cpu, recorded[1]));
 
     // The outputs straight into the host's own buffer (a renderer's pose buffer): no read-back.
     const std::vector<gpu::Job> jobs = {{id, &frames, 3, 40}, {id, &frames, 100, 60}};
-    const VkDeviceSize bytes = r.output_bytes(jobs);
+    const VkDeviceSize bytes = r.output_bytes(jobs).take();
     ASSERT_EQ(bytes, static_cast<VkDeviceSize>(100 * plan.target_joints * 3 * 16));
     auto bci = vk_struct<VkBufferCreateInfo>(VK_STRUCTURE_TYPE_BUFFER_CREATE_INFO);
     bci.size = bytes + 256;  // the outputs at offset 256, after the host's own data
@@ -908,15 +918,15 @@ TEST_F(Gpu, EmbeddingBorrowsTheHostsInstanceAndDevice) {
     auto record_submit_wait = [&] {
       bool ok = vkResetFences(host.device, 1, &fence) == VK_SUCCESS && vkResetCommandPool(host.device, pool, 0) == VK_SUCCESS &&
                 vkBeginCommandBuffer(cmd, &bi) == VK_SUCCESS;
-      if (ok) r.record(cmd);
+      if (ok) r.record(cmd).take();
       ok = ok && vkEndCommandBuffer(cmd) == VK_SUCCESS && vkQueueSubmit(host.queue, 1, &si, fence) == VK_SUCCESS &&
            vkWaitForFences(host.device, 1, &fence, VK_TRUE, UINT64_MAX) == VK_SUCCESS;
       return ok;
     };
-    EXPECT_THROW(r.stage(jobs, {pose_buffer, 256, bytes - 16}), Error);  // too small a range
-    r.stage(jobs, {pose_buffer, 256, bytes});
+    EXPECT_THROW(r.stage(jobs, {pose_buffer, 256, bytes - 16}).take(), Error);  // too small a range
+    r.stage(jobs, {pose_buffer, 256, bytes}).take();
     ASSERT_TRUE(record_submit_wait());
-    EXPECT_TRUE(r.collect().empty());
+    EXPECT_TRUE(r.collect().take().empty());
     void* mapped = nullptr;
     ASSERT_EQ(vkMapMemory(host.device, pose_memory, 0, VK_WHOLE_SIZE, 0, &mapped), VK_SUCCESS);
     const float* f = reinterpret_cast<const float*>(static_cast<const char*>(mapped) + 256);
@@ -936,11 +946,11 @@ TEST_F(Gpu, EmbeddingBorrowsTheHostsInstanceAndDevice) {
     vkFreeMemory(host.device, pose_memory, nullptr);
     // A frame with nothing to retarget, after the host destroyed its buffer: stage({}) records no
     // dispatch (the descriptor set still names the destroyed buffer until the next run rewrites it).
-    r.stage({});
+    r.stage({}).take();
     ASSERT_TRUE(record_submit_wait());
-    EXPECT_TRUE(r.collect().empty());
+    EXPECT_TRUE(r.collect().take().empty());
     // Afterwards run() writes into the retargeter's own buffer again.
-    EXPECT_GPU_MATCHES_CPU("run() after a host output", compare(t.character.skeleton, cpu, r.run({{id, &frames, 0, -1}})[0]));
+    EXPECT_GPU_MATCHES_CPU("run() after a host output", compare(t.character.skeleton, cpu, r.run({{id, &frames, 0, -1}}).take()[0]));
     vkDestroyFence(host.device, fence, nullptr);
     vkDestroyCommandPool(host.device, pool, nullptr);
   }

@@ -183,7 +183,7 @@ TEST(Settings, BrokenAndMissingFiles) {
 
 TEST(Settings, ChainNamesAreCheckedAgainstTheTarget) {
   const Character target = load_character(chainshift::testing::data_path("cesiumman/CesiumMan.gltf")).take();
-  const Rig rig = make_rig(target);
+  const Rig rig = make_rig(target).take();
   ASSERT_FALSE(rig.armature.chains.empty());
   RetargetSettings s;
   s.chains[rig.armature.chains.back().name] = ChainSettings{};
