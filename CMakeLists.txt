@@ -1,23 +1,36 @@
 cmake_minimum_required(VERSION 3.22)
 project(chainshift VERSION 0.1.0 LANGUAGES CXX)
+include(GNUInstallDirs)
 
+# chainshift as the top-level project builds everything (library, command, tests, benchmarks,
+# examples) with warnings as errors; added to a host with add_subdirectory() or FetchContent it builds
+# the libraries only and sets nothing outside its own targets: no build type, no global compile or
+# link flags, no GTest or CLI11 lookup (PROJECT_IS_TOP_LEVEL: CMake 3.21).
+option(CHAINSHIFT_BUILD_TESTS "Build the tests (needs GTest and CHAINSHIFT_BUILD_CLI)" ${PROJECT_IS_TOP_LEVEL})
+option(CHAINSHIFT_BUILD_BENCH "Build the benchmarks and studies in bench/" ${PROJECT_IS_TOP_LEVEL})
+option(CHAINSHIFT_BUILD_CLI "Build the chainshift command (needs CLI11)" ${PROJECT_IS_TOP_LEVEL})
+option(CHAINSHIFT_BUILD_EXAMPLES "Build the programs in examples/ (run by CTest with the tests)" ${PROJECT_IS_TOP_LEVEL})
+option(CHAINSHIFT_WERROR "Treat warnings as errors in chainshift's own targets" ${PROJECT_IS_TOP_LEVEL})
+option(CHAINSHIFT_INSTALL "Generate the install rules and the CMake package (find_package(chainshift))" ${PROJECT_IS_TOP_LEVEL})
+option(CHAINSHIFT_CCACHE "Compile chainshift's targets through ccache when it is installed" ${PROJECT_IS_TOP_LEVEL})
+option(CHAINSHIFT_SANITIZE "Build chainshift's own targets with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+option(CHAINSHIFT_FUZZ "Build the libFuzzer harnesses of tests/fuzz (clang only; see tests/fuzz/run.sh)" OFF)
+
+if(PROJECT_IS_TOP_LEVEL)
+  if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+    set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type (chainshift defaults to Release as the top-level project)" FORCE)
+  endif()
+  set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+endif()
+# Directory-scoped: these reach chainshift's targets only, never a host's. Users of the libraries get
+# C++20 through chainshift::core's compile features.
 set(CMAKE_CXX_STANDARD 20)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
 set(CMAKE_CXX_EXTENSIONS OFF)
-set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
-if(NOT CMAKE_BUILD_TYPE)
-  set(CMAKE_BUILD_TYPE Release CACHE STRING "" FORCE)
-endif()
-
-option(CHAINSHIFT_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
-option(CHAINSHIFT_WERROR "Treat warnings as errors" ON)
-option(CHAINSHIFT_BUILD_TESTS "Build the tests" ON)
-option(CHAINSHIFT_FUZZ "Build the libFuzzer harnesses of tests/fuzz (clang only; see tests/fuzz/run.sh)" OFF)
-option(CHAINSHIFT_BUILD_BENCH "Build the benchmarks and studies in bench/" ON)
-option(CHAINSHIFT_CCACHE "Compile through ccache when it is installed" ON)
 
 # ccache (Debian package ccache, installed by scripts/setup.sh): the scripts keep its cache in a
-# folder that outlives the clone (CCACHE_DIR, see scripts/build.sh).
+# folder that outlives the clone (CCACHE_DIR, see scripts/build.sh). A directory variable, so only
+# chainshift's targets use it.
 if(CHAINSHIFT_CCACHE AND NOT CMAKE_CXX_COMPILER_LAUNCHER)
   find_program(CHAINSHIFT_CCACHE_PROGRAM ccache)
   if(CHAINSHIFT_CCACHE_PROGRAM)
@@ -27,40 +40,64 @@ if(CHAINSHIFT_CCACHE AND NOT CMAKE_CXX_COMPILER_LAUNCHER)
   endif()
 endif()
 
+if(CHAINSHIFT_BUILD_TESTS AND NOT CHAINSHIFT_BUILD_CLI)
+  message(FATAL_ERROR "chainshift: CHAINSHIFT_BUILD_TESTS=ON needs CHAINSHIFT_BUILD_CLI=ON (io_tests and cli_tests run the command)")
+endif()
+
 find_package(glm REQUIRED)
 find_package(nlohmann_json REQUIRED)
-find_package(CLI11 REQUIRED)
-find_package(GTest REQUIRED)
+find_package(Threads REQUIRED)
 find_path(TINYGLTF_INCLUDE_DIR tiny_gltf.h REQUIRED)
+if(CHAINSHIFT_BUILD_CLI)
+  find_package(CLI11 REQUIRED)
+endif()
+if(CHAINSHIFT_BUILD_TESTS)
+  find_package(GTest REQUIRED)
+endif()
 
+# chainshift's own flags: warnings (errors with CHAINSHIFT_WERROR) and the sanitizers. Linked
+# PRIVATE into chainshift's targets only, and through $<BUILD_INTERFACE:...> into the libraries, so
+# neither a host's targets nor the installed package see them.
+add_library(chainshift_sanitize INTERFACE)
+if(CHAINSHIFT_SANITIZE)
+  target_compile_options(chainshift_sanitize INTERFACE -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  target_link_options(chainshift_sanitize INTERFACE -fsanitize=address,undefined)
+endif()
 add_library(chainshift_warnings INTERFACE)
 # -Wno-restrict: GCC 12 reports false positives inside std::string concatenation (GCC bug 105329).
 target_compile_options(chainshift_warnings INTERFACE -Wall -Wextra -Wpedantic -Wno-restrict $<$<BOOL:${CHAINSHIFT_WERROR}>:-Werror>)
-if(CHAINSHIFT_SANITIZE)
-  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
-  add_link_options(-fsanitize=address,undefined)
-endif()
+target_link_libraries(chainshift_warnings INTERFACE chainshift_sanitize)
 
 # Core: data model, sampling, FK, chains, matching, retargeting. No file formats, no Vulkan.
 file(GLOB CORE_SOURCES CONFIGURE_DEPENDS src/core/*.cpp)
 add_library(chainshift_core ${CORE_SOURCES})
-target_include_directories(chainshift_core PUBLIC include)
-target_link_libraries(chainshift_core PUBLIC glm::glm PRIVATE chainshift_warnings)
+add_library(chainshift::core ALIAS chainshift_core)
+set_target_properties(chainshift_core PROPERTIES EXPORT_NAME core)
+target_include_directories(chainshift_core PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
+                                                  $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+target_compile_features(chainshift_core PUBLIC cxx_std_20)
+target_link_libraries(chainshift_core PUBLIC glm::glm PRIVATE Threads::Threads $<BUILD_INTERFACE:chainshift_warnings>)
 
 # IO: glTF (tinygltf) and BVH.
 file(GLOB IO_SOURCES CONFIGURE_DEPENDS src/io/*.cpp)
 add_library(chainshift_io ${IO_SOURCES})
+add_library(chainshift::io ALIAS chainshift_io)
+set_target_properties(chainshift_io PROPERTIES EXPORT_NAME io)
 target_include_directories(chainshift_io SYSTEM PRIVATE ${TINYGLTF_INCLUDE_DIR})
 target_include_directories(chainshift_io PRIVATE src/io)
 # Images are kept as raw bytes (never decoded or re-encoded), so no stb_image.
 target_compile_definitions(chainshift_io PRIVATE TINYGLTF_NO_STB_IMAGE TINYGLTF_NO_STB_IMAGE_WRITE)
-target_link_libraries(chainshift_io PUBLIC chainshift_core PRIVATE nlohmann_json::nlohmann_json chainshift_warnings)
+# nlohmann_json is header-only: a build-tree dependency, not one of the installed package.
+target_link_libraries(chainshift_io PUBLIC chainshift_core
+                      PRIVATE $<BUILD_INTERFACE:nlohmann_json::nlohmann_json> $<BUILD_INTERFACE:chainshift_warnings>)
 
 # Command line.
-file(GLOB CLI_SOURCES CONFIGURE_DEPENDS src/cli/*.cpp)
-add_executable(chainshift ${CLI_SOURCES})
-target_include_directories(chainshift PRIVATE src/cli)
-target_link_libraries(chainshift PRIVATE chainshift_io nlohmann_json::nlohmann_json CLI11::CLI11 chainshift_warnings)
+if(CHAINSHIFT_BUILD_CLI)
+  file(GLOB CLI_SOURCES CONFIGURE_DEPENDS src/cli/*.cpp)
+  add_executable(chainshift ${CLI_SOURCES})
+  target_include_directories(chainshift PRIVATE src/cli)
+  target_link_libraries(chainshift PRIVATE chainshift_io nlohmann_json::nlohmann_json CLI11::CLI11 chainshift_warnings)
+endif()
 
 if(CHAINSHIFT_BUILD_TESTS)
   enable_testing()
@@ -94,8 +131,18 @@ if(CHAINSHIFT_BUILD_TESTS)
   gtest_discover_tests(cli_tests DISCOVERY_TIMEOUT 60 NO_PRETTY_VALUES)
 endif()
 
-# The Vulkan compute backend.
+# The Vulkan compute backend (chainshift_gpu when Vulkan and glslangValidator are found).
 include(cmake/gpu.cmake)
+if(TARGET chainshift_gpu)
+  add_library(chainshift::gpu ALIAS chainshift_gpu)
+  set_target_properties(chainshift_gpu PROPERTIES EXPORT_NAME gpu)
+  target_link_libraries(chainshift_gpu PRIVATE Threads::Threads)
+endif()
+
+# Programs an embedder copies from (examples/README.md); CTest runs them with the tests.
+if(CHAINSHIFT_BUILD_EXAMPLES)
+  add_subdirectory(examples)
+endif()
 
 if(NOT CHAINSHIFT_BUILD_BENCH)
   message(STATUS "chainshift: CHAINSHIFT_BUILD_BENCH=OFF: no benchmark or study programs, no bench_throughput_runs test")
@@ -108,6 +155,18 @@ if(CHAINSHIFT_BUILD_BENCH)
   target_link_libraries(weights_study PRIVATE chainshift_io nlohmann_json::nlohmann_json chainshift_warnings)
   # Throughput benchmarks.
   include(cmake/bench.cmake)
+endif()
+
+# install(), the exported chainshift::core / ::io / ::gpu targets and the package config.
+if(CHAINSHIFT_INSTALL)
+  include(cmake/install.cmake)
+endif()
+
+# The package as a host uses it (tests/consumer): built against an install of this build tree with
+# find_package(), and against this source tree with add_subdirectory(). Not under the sanitizers:
+# they test packaging, which the Release build already covers.
+if(CHAINSHIFT_BUILD_TESTS AND CHAINSHIFT_INSTALL AND NOT CHAINSHIFT_SANITIZE)
+  include(tests/consumer/consumer_tests.cmake)
 endif()
 
 # libFuzzer harnesses (tests/fuzz/run.sh configures a clang build with this on).

@@ -2,7 +2,7 @@
 # Reproduce the README's Performance table: bash bench/run.sh (throughput, then bench/bake.sh).
 add_executable(throughput bench/throughput.cpp)
 target_link_libraries(throughput PRIVATE chainshift_io nlohmann_json::nlohmann_json chainshift_warnings)
-target_compile_definitions(throughput PRIVATE CHAINSHIFT_BENCH_DATA_DIR="${CMAKE_SOURCE_DIR}/tests/data")
+target_compile_definitions(throughput PRIVATE CHAINSHIFT_BENCH_DATA_DIR="${PROJECT_SOURCE_DIR}/tests/data")
 find_package(Threads REQUIRED)
 target_link_libraries(throughput PRIVATE Threads::Threads)
 # GPU figures when the Vulkan backend is part of the build (cmake/gpu.cmake defines chainshift_gpu).
@@ -13,7 +13,7 @@ endif()
 # The benchmark itself must keep running (its figures are read by people, not by tests): one quick
 # pass with no timing target, outside the sanitizer build (where its figures mean nothing).
 if(CHAINSHIFT_BUILD_TESTS AND NOT CHAINSHIFT_SANITIZE)
-  file(MAKE_DIRECTORY ${CMAKE_BINARY_DIR}/xdg_runtime)
-  add_test(NAME bench_throughput_runs COMMAND throughput ${CMAKE_SOURCE_DIR}/tests/data --min-time 0 --json)
-  set_tests_properties(bench_throughput_runs PROPERTIES TIMEOUT 300 ENVIRONMENT "XDG_RUNTIME_DIR=${CMAKE_BINARY_DIR}/xdg_runtime")
+  file(MAKE_DIRECTORY ${PROJECT_BINARY_DIR}/xdg_runtime)
+  add_test(NAME bench_throughput_runs COMMAND throughput ${PROJECT_SOURCE_DIR}/tests/data --min-time 0 --json)
+  set_tests_properties(bench_throughput_runs PROPERTIES TIMEOUT 300 ENVIRONMENT "XDG_RUNTIME_DIR=${PROJECT_BINARY_DIR}/xdg_runtime")
 endif()

@@ -6,8 +6,9 @@
 find_package(Vulkan QUIET)
 find_program(CHAINSHIFT_GLSLANG_VALIDATOR NAMES glslangValidator HINTS "$ENV{VULKAN_SDK}/bin")
 
-# Under CI=true a missing backend is an error, never a silent skip.
-if("$ENV{CI}" STREQUAL "true")
+# Under CI=true a missing backend is an error, never a silent skip (when chainshift is the top-level
+# project: a host's CI decides for itself whether it needs the GPU backend).
+if("$ENV{CI}" STREQUAL "true" AND PROJECT_IS_TOP_LEVEL)
   set(CHAINSHIFT_GPU_MISSING FATAL_ERROR)
 else()
   set(CHAINSHIFT_GPU_MISSING STATUS)
@@ -42,9 +43,8 @@ add_custom_target(chainshift_shaders DEPENDS ${CHAINSHIFT_SHADER_HEADERS})
 file(GLOB GPU_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/gpu/*.cpp)
 add_library(chainshift_gpu ${GPU_SOURCES} ${CHAINSHIFT_SHADER_HEADERS})
 add_dependencies(chainshift_gpu chainshift_shaders)
-target_include_directories(chainshift_gpu PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_include_directories(chainshift_gpu PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src/gpu ${CHAINSHIFT_SHADER_DIR})
-target_link_libraries(chainshift_gpu PUBLIC chainshift_core Vulkan::Vulkan PRIVATE chainshift_warnings)
+target_link_libraries(chainshift_gpu PUBLIC chainshift_core Vulkan::Vulkan PRIVATE $<BUILD_INTERFACE:chainshift_warnings>)
 
 if(CHAINSHIFT_BUILD_TESTS)
   file(GLOB GPU_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/tests/gpu/*.cpp)

@@ -36,6 +36,6 @@ if [ -n "${BUILD_TARGET:-}" ]; then
   echo "build: cmake --build $dir --target $BUILD_TARGET -j$jobs"
   cmake --build "$dir" --target "$BUILD_TARGET" -j"$jobs"
 else
-  echo "build: cmake --build $dir -j$jobs (everything: library, CLI, tests, benchmarks)"
+  echo "build: cmake --build $dir -j$jobs (everything: library, CLI, tests, benchmarks, examples)"
   cmake --build "$dir" -j"$jobs"
 fi

@@ -8,7 +8,7 @@ foreach(reader bvh glb gltf settings mapping)
   add_executable(fuzz_${reader} fuzz_${reader}.cpp)
   target_compile_options(fuzz_${reader} PRIVATE -fsanitize=fuzzer)
   target_link_options(fuzz_${reader} PRIVATE -fsanitize=fuzzer)
-  target_link_libraries(fuzz_${reader} PRIVATE chainshift_io)
+  target_link_libraries(fuzz_${reader} PRIVATE chainshift_io chainshift_sanitize)
 endforeach()
 target_compile_definitions(fuzz_mapping PRIVATE
   CHAINSHIFT_FUZZ_RIG="${CMAKE_CURRENT_SOURCE_DIR}/corpus/bvh/cesiumman_walk_3frames.bvh")
