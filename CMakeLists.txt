@@ -139,7 +139,7 @@ if(TARGET chainshift_gpu)
   target_link_libraries(chainshift_gpu PRIVATE Threads::Threads)
 endif()
 
-# Programs an embedder copies from (examples/README.md); CTest runs them with the tests.
+# Programs an embedder copies from (README: "Using the library"); CTest runs them with the tests.
 if(CHAINSHIFT_BUILD_EXAMPLES)
   add_subdirectory(examples)
 endif()
