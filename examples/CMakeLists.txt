@@ -6,7 +6,7 @@ if(NOT TARGET chainshift::core)
   project(chainshift_examples LANGUAGES CXX)
   find_package(chainshift 0.1 CONFIG REQUIRED OPTIONAL_COMPONENTS gpu)
 endif()
-set(CHAINSHIFT_EXAMPLES_DATA ${CMAKE_CURRENT_SOURCE_DIR}/../tests/data)
+get_filename_component(CHAINSHIFT_EXAMPLES_DATA ${CMAKE_CURRENT_SOURCE_DIR}/../tests/data ABSOLUTE)
 
 # Load, match, compile a plan, then retarget_frame per displayed frame into a skinning palette.
 add_executable(example_realtime_loop realtime_loop.cpp)
