@@ -22,7 +22,7 @@
 #define CS_H_BASE0 2   // (target foot count, float header (f), source joints (i), target joints (i))
 #define CS_H_BASE1 3   // (IK chains (i), controls (i), IK joints (i), source feet (i))
 #define CS_H_BASE2 4   // (target feet (i), source joints (f), target joints (f), IK chains (f))
-#define CS_H_BASE3 5   // (controls (f), 0, 0, 0)
+#define CS_H_BASE3 5   // (controls (f), source foot rest heights (f), target foot rest heights (f), 0)
 
 // Flags (CS_H_SIZES.x): RetargetPlan::same_rig and RetargetPlan::root_rules.
 #define CS_FLAG_SAME_RIG 1
@@ -67,7 +67,8 @@
 #define CS_CONTROL_I_SLOTS 1  // (joint, limb, 0, 0)
 #define CS_CONTROL_F_SLOTS 4  // the four columns of rest_relative
 
-// IK joints, source feet and target feet: four ints per ivec4.
+// IK joints, source feet and target feet: four ints per ivec4; the feet's rest heights (in the
+// feet's order): four floats per vec4.
 
 // ---- the batch: per job, CS_JOB_SLOTS ivec4 ----
 // (plan header, source transform base, output transform base, first workgroup);

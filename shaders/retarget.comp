@@ -156,6 +156,7 @@ vec3 direction_or(vec3 v, vec3 fallback) {
 }
 
 int packed_int(int base, int k) { return plan_i[base + (k >> 2)][k & 3]; }
+float packed_float(int base, int k) { return plan_f[base + (k >> 2)][k & 3]; }
 
 // ---- per-invocation state ----
 
@@ -216,6 +217,25 @@ void follow_controls(int control_i, int control_f, int control_count) {
   }
 }
 
+// Foot contact (RetargetPlan::root_rules.foot_contact): the pelvis moves along up so the lowest
+// foot, each measured from its rest height, is as high above the floor as the source's (scaled).
+void ground_feet(int control_i, int control_f, int control_count, int source_feet_i, int source_feet_count,
+                 int source_foot_rest_f, int target_feet_i, int target_feet_count, int target_foot_rest_f, vec3 source_up,
+                 vec3 target_up, float source_floor, float target_floor, float vertical_ratio, int target_pelvis) {
+  follow_controls(control_i, control_f, control_count);
+  float s_low = 3.4e38, t_low = 3.4e38;
+  for (int k = 0; k < source_feet_count; ++k)
+    s_low = min(s_low, dot(pos_of(sw_get(packed_int(source_feet_i, k))), source_up) - packed_float(source_foot_rest_f, k));
+  for (int k = 0; k < target_feet_count; ++k)
+    t_low = min(t_low, dot(pos_of(target_world(packed_int(target_feet_i, k))), target_up) - packed_float(target_foot_rest_f, k));
+  const float want = target_floor + (s_low - source_floor) * vertical_ratio;
+  const mat4 pw = parent_world(target_pelvis);
+  const vec3 shift = target_up * (want - t_low);
+  lt[target_pelvis] += (inverse(pw) * vec4(shift, 0.0)).xyz;
+  tw3[target_pelvis] = mat4x3(affine_mul(pw, out_matrix(target_pelvis)));
+  refresh_below(target_pelvis);
+}
+
 void main() {
   if (int(gl_WorkGroupID.x) >= pc.group_count) return;
   const int group = pc.first_group + int(gl_WorkGroupID.x);
@@ -252,7 +272,7 @@ void main() {
   const int target_f = h4.z;
   const int chain_i = h3.x, control_i = h3.y, ik_joint_i = h3.z, source_feet_i = h3.w;
   const int target_feet_i = h4.x, source_f = h4.y, chain_f = h4.w;
-  const int control_f = h5.x;
+  const int control_f = h5.x, source_foot_rest_f = h5.y, target_foot_rest_f = h5.z;
 
   const vec4 M = plan_f[fh + CS_F_SOURCE_TO_TARGET];
   const vec4 f1 = plan_f[fh + CS_F_SOURCE_ORIGIN];
@@ -323,28 +343,20 @@ void main() {
   }
 
   // Foot contact: controls first (the robot's feet are controls), then the pelvis moves vertically.
-  if (foot_contact) {
-    follow_controls(control_i, control_f, control_count);
-    float s_low = 3.4e38, t_low = 3.4e38;
-    for (int k = 0; k < source_feet_count; ++k)
-      s_low = min(s_low, dot(pos_of(sw_get(packed_int(source_feet_i, k))), source_up));
-    for (int k = 0; k < target_feet_count; ++k)
-      t_low = min(t_low, dot(pos_of(target_world(packed_int(target_feet_i, k))), target_up));
-    const float want = target_floor + (s_low - source_floor) * pelvis_ratio * vertical_scale;
-    const mat4 pw = parent_world(target_pelvis);
-    const vec3 shift = target_up * (want - t_low);
-    lt[target_pelvis] += (inverse(pw) * vec4(shift, 0.0)).xyz;
-    tw3[target_pelvis] = mat4x3(affine_mul(pw, out_matrix(target_pelvis)));
-    refresh_below(target_pelvis);
-  }
+  if (foot_contact)
+    ground_feet(control_i, control_f, control_count, source_feet_i, source_feet_count, source_foot_rest_f, target_feet_i,
+                target_feet_count, target_foot_rest_f, source_up, target_up, source_floor, target_floor,
+                pelvis_ratio * vertical_scale, target_pelvis);
 
   // Chain-goal scaling and FABRIK, chains in hierarchy order (those whose solve flag is set).
   vec3 points[kMaxChainNodes];
   float lengths[kMaxChainNodes];
+  bool solved = false;
   for (int ci = 0; ci < chain_count; ++ci) {
     const ivec4 ca = plan_i[chain_i + CS_CHAIN_I_SLOTS * ci];      // first (into ik joints), count, source root, source end
     const ivec4 cb = plan_i[chain_i + CS_CHAIN_I_SLOTS * ci + 1];  // virtual-end control, iterations, anchor, solve
     if (cb.w == 0) continue;
+    solved = true;
     const vec4 fa = plan_f[chain_f + CS_CHAIN_F_SLOTS * ci];       // length ratio, source end rest height, target end rest height, d
     const vec4 fb = plan_f[chain_f + CS_CHAIN_F_SLOTS * ci + 1];   // tolerance
     const int first = ca.x, n = ca.y;
@@ -423,6 +435,12 @@ void main() {
       refresh_below(j);
     }
   }
+
+  // IK moved the feet: ground them again (a vertical shift of the whole body).
+  if (foot_contact && solved)
+    ground_feet(control_i, control_f, control_count, source_feet_i, source_feet_count, source_foot_rest_f, target_feet_i,
+                target_feet_count, target_foot_rest_f, source_up, target_up, source_floor, target_floor,
+                pelvis_ratio * vertical_scale, target_pelvis);
 
   // Control joints follow their limbs rigidly.
   follow_controls(control_i, control_f, control_count);

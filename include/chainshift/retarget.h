@@ -47,8 +47,9 @@ struct RootMotionSettings {
   float vertical_scale = 1.0f;
   bool in_place = false;  // drop the horizontal displacement
   // Foot contact (beyond METHOD §4's pelvis rule): after imitation, move the pelvis vertically so the
-  // target's lowest foot joint is as high above its floor as the source's lowest foot joint is above
-  // the source's floor (scaled like the pelvis). Different foot anatomy (CMU's toe joint is the ball
+  // target's lowest foot joint, measured from its own rest height, is as high above its floor as the
+  // source's lowest foot joint (from its rest height) is above the source's floor (scaled like the
+  // pelvis). Different foot anatomy (CMU's toe joint is the ball
   // of the foot, CesiumMan's sits under the ankle) otherwise leaves a target floating or sinking by
   // 5-10 % of its height. Not applied between two files of the same rig, where the pelvis rule is exact.
   bool foot_contact = true;
@@ -108,7 +109,11 @@ struct RetargetPlan {
   float pelvis_ratio = 1.0f;
   float source_floor = 0.0f, target_floor = 0.0f;  // heights along up, world units
   glm::mat4 target_pelvis_parent_rest{1.0f};       // world transform of the pelvis's parent at rest
-  std::vector<int> source_feet, target_feet;       // joints of matched leg chains and below them
+  // The feet: every leg's ankle and the joints below it (a virtual end too), with each one's rest
+  // height above its character's lowest rest joint. Foot contact measures each foot from its own
+  // rest height, so a chibi ankle at 12 % of height and a human one at 5 % both stand.
+  std::vector<int> source_feet, target_feet;
+  std::vector<float> source_foot_rest, target_foot_rest;
 
   // IK chains, hierarchy order.
   struct IkChain {

@@ -406,17 +406,25 @@ RetargetPlan compile(const Rig& source, const Rig& target, const ChainMapping& m
       }
     }
     if (jp.target_ankle >= 0) {
-      auto below = [](const Skeleton& s, int first, std::vector<int>& out) {
+      // The ankle and every joint below it, each with its rest height above the lowest rest joint.
+      auto below = [](const Skeleton& s, const glm::vec3& up, int first, int virtual_end, std::vector<int>& out,
+                      std::vector<float>& rest) {
+        const float floor = lowest_rest(s, up);
+        auto add = [&](int j) {
+          out.push_back(j);
+          rest.push_back(glm::dot(world_pos(s, j), up) - floor);
+        };
         for (int j = first; j < s.joint_count(); ++j) {
           bool inside = j == first;
           for (int p = s.parents[j]; p >= 0 && !inside; p = s.parents[p]) inside = p == first;
-          if (inside && !s.end_site[j]) out.push_back(j);
+          if (inside && !s.end_site[j]) add(j);
         }
+        if (virtual_end >= 0 && std::find(out.begin(), out.end(), virtual_end) == out.end()) add(virtual_end);
       };
-      below(ts, tc.joints.front(), plan.target_feet);
-      if (tc.virtual_end >= 0) plan.target_feet.push_back(tc.virtual_end);
-      below(ss, sc.joints.front(), plan.source_feet);
-      if (sc.virtual_end >= 0) plan.source_feet.push_back(sc.virtual_end);
+      const int target_ankle = jp.target_nodes[static_cast<size_t>(jp.target_ankle)].back();
+      const int source_ankle = jp.source_nodes[static_cast<size_t>(jp.source_node[static_cast<size_t>(jp.target_ankle)])].back();
+      below(ts, glm::normalize(target.frame.up), target_ankle, tc.virtual_end, plan.target_feet, plan.target_foot_rest);
+      below(ss, glm::normalize(source.frame.up), source_ankle, sc.virtual_end, plan.source_feet, plan.source_foot_rest);
     }
     // IK chain. A leg paired by its ankle solves for the ankle (the feet and toes below it keep their
     // imitated rotations): a chibi's large foot must not bend a human's knee to reach its toe.
@@ -661,6 +669,8 @@ Status validate(const RetargetPlan& p) {
     if (!in(j, nt)) return bad("IK joint out of range");
   for (const auto& c : p.controls)
     if (!in(c.joint, nt) || !in(c.limb, nt)) return bad("control joint out of range");
+  if (p.source_foot_rest.size() != p.source_feet.size() || p.target_foot_rest.size() != p.target_feet.size())
+    return bad("foot rest heights do not match the feet");
   for (int j : p.source_feet)
     if (!in(j, ns)) return bad("source foot out of range");
   for (int j : p.target_feet)

@@ -458,7 +458,8 @@ FrameTables frame_tables(const RetargetPlan& plan, FrameScratch& sc) {
 }
 
 // What follows imitation for one frame, when it involves control joints or IK: control joints,
-// foot contact (when `contact`), chain-goal scaling and IK, control joints again.
+// foot contact (when `contact`), chain-goal scaling and IK, foot contact again after IK, control
+// joints again.
 void finish_frame(const RetargetPlan& plan, bool contact,
                   const glm::mat4* sw, const TargetWorld& t, Transform* out, FrameScratch& sc) {
   glm::mat4* tw = t.world;
@@ -479,21 +480,25 @@ void finish_frame(const RetargetPlan& plan, bool contact,
       set_local(c.joint, pw);
     }
   };
-  if (contact) {
+  // Foot contact: the pelvis moves along up so the lowest foot (each from its rest height) is as high
+  // above the floor as the source's (scaled); everything below it moves without turning.
+  auto ground_feet = [&] {
     follow_controls();
     float s_low = 3.4e38f, t_low = 3.4e38f;
-    for (int j : plan.source_feet) s_low = std::min(s_low, glm::dot(pos(sw[j]), plan.source_up));
-    for (int j : plan.target_feet) t_low = std::min(t_low, glm::dot(pos(tw[j]), plan.target_up));
+    for (size_t k = 0; k < plan.source_feet.size(); ++k)
+      s_low = std::min(s_low, glm::dot(pos(sw[plan.source_feet[k]]), plan.source_up) - plan.source_foot_rest[k]);
+    for (size_t k = 0; k < plan.target_feet.size(); ++k)
+      t_low = std::min(t_low, glm::dot(pos(tw[plan.target_feet[k]]), plan.target_up) - plan.target_foot_rest[k]);
     const float want = plan.target_floor + (s_low - plan.source_floor) * plan.pelvis_ratio * plan.root_rules.vertical_scale;
     const int pj = plan.target_pelvis;
     const glm::mat4& pw = parent_world(plan, tw, pj);
     const glm::vec3 shift = plan.target_up * (want - t_low);
     out[pj].translation += glm::vec3(glm::inverse(pw) * glm::vec4(shift, 0.0f));
-    // Only the pelvis's translation changed: the joints below it move without turning.
     tl[pj] = local_matrix(out[pj]);
     t.update(pj, pw);
     refresh_translations_below(plan, t, pj);
-  }
+  };
+  if (contact) ground_feet();
   // Chain-goal scaling and IK, chains in hierarchy order.
   for (size_t ci = 0; ci < plan.ik_chains.size(); ++ci) {
     const RetargetPlan::IkChain& chain = plan.ik_chains[ci];
@@ -544,6 +549,11 @@ void finish_frame(const RetargetPlan& plan, bool contact,
       set_local(j, pw);
     }
   }
+  // IK moved the feet (a goal scaled from the source's may lie below the floor): ground them again.
+  // A vertical shift of the whole body, so no limb direction changes.
+  bool solved = false;
+  for (const auto& chain : plan.ik_chains) solved = solved || chain.solve;
+  if (solved && plan.root_rules.foot_contact) ground_feet();
   // Control joints follow their limbs rigidly.
   follow_controls();
 }
@@ -665,12 +675,12 @@ void evaluate_frames(const RetargetPlan& plan,
     // source's (scaled); everything below it moves with it.
     V4 s_low(3.4e38f), t_low(3.4e38f);
     const V3x4 source_up = broadcast(plan.source_up), target_up = broadcast(plan.target_up);
-    for (int j : plan.source_feet) {
-      const V4 h = dot(position(source_world(j)), source_up);
+    for (size_t k = 0; k < plan.source_feet.size(); ++k) {
+      const V4 h = dot(position(source_world(plan.source_feet[k])), source_up) - V4(plan.source_foot_rest[k]);
       s_low = select(less(h, s_low), h, s_low);  // std::min
     }
-    for (int j : plan.target_feet) {
-      const V4 h = dot(position(target_world(j)), target_up);
+    for (size_t k = 0; k < plan.target_feet.size(); ++k) {
+      const V4 h = dot(position(target_world(plan.target_feet[k])), target_up) - V4(plan.target_foot_rest[k]);
       t_low = select(less(h, t_low), h, t_low);
     }
     const V4 want = V4(plan.target_floor) + (s_low - V4(plan.source_floor)) * V4(plan.pelvis_ratio) * V4(plan.root_rules.vertical_scale);

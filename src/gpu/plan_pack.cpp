@@ -11,16 +11,19 @@ namespace {
 glm::vec4 q4(const glm::quat& q) { return {q.x, q.y, q.z, q.w}; }
 glm::quat quat(const glm::vec4& v) { return glm::quat(v.w, v.x, v.y, v.z); }
 
-void push_packed(std::vector<glm::ivec4>& out, const std::vector<int>& values) {
+// Four values per record.
+template <class Record, class T>
+void push_packed(std::vector<Record>& out, const std::vector<T>& values) {
   for (size_t k = 0; k < values.size(); k += 4) {
-    glm::ivec4 v(0);
+    Record v(0);
     for (size_t c = 0; c < 4 && k + c < values.size(); ++c) v[static_cast<int>(c)] = values[k + c];
     out.push_back(v);
   }
 }
 
-std::vector<int> read_packed(const std::vector<glm::ivec4>& in, int base, int count) {
-  std::vector<int> out(count);
+template <class T, class Record>
+std::vector<T> read_packed(const std::vector<Record>& in, int base, int count) {
+  std::vector<T> out(count);
   for (int k = 0; k < count; ++k) out[k] = in[base + (k >> 2)][k & 3];
   return out;
 }
@@ -108,6 +111,10 @@ int pack_plan(const RetargetPlan& plan, PlanTables& t) {
   push_packed(t.i, plan.source_feet);
   const int target_feet_i = size(t.i);
   push_packed(t.i, plan.target_feet);
+  const int source_foot_rest_f = size(t.f);
+  push_packed(t.f, plan.source_foot_rest);
+  const int target_foot_rest_f = size(t.f);
+  push_packed(t.f, plan.target_foot_rest);
 
   const int flags = (plan.same_rig ? CS_FLAG_SAME_RIG : 0) | (plan.root_rules.in_place ? CS_FLAG_IN_PLACE : 0) |
                     (plan.root_rules.foot_contact ? CS_FLAG_FOOT_CONTACT : 0);
@@ -117,7 +124,7 @@ int pack_plan(const RetargetPlan& plan, PlanTables& t) {
   t.i[header + CS_H_BASE0] = {static_cast<int>(plan.target_feet.size()), fh, source_i, target_i};
   t.i[header + CS_H_BASE1] = {chain_i, control_i, ik_joint_i, source_feet_i};
   t.i[header + CS_H_BASE2] = {target_feet_i, source_f, target_f, chain_f};
-  t.i[header + CS_H_BASE3] = {control_f, 0, 0, 0};
+  t.i[header + CS_H_BASE3] = {control_f, source_foot_rest_f, target_foot_rest_f, 0};
   return header;
 }
 
@@ -184,9 +191,11 @@ RetargetPlan unpack_plan(const PlanTables& t, int header) {
     for (int k = 0; k < 4; ++k) control.rest_relative[k] = t.f[control_f + CS_CONTROL_F_SLOTS * c + k];
     p.controls.push_back(control);
   }
-  p.ik_joints = read_packed(t.i, ik_joint_i, ik_joint_count);
-  p.source_feet = read_packed(t.i, source_feet_i, source_feet);
-  p.target_feet = read_packed(t.i, target_feet_i, target_feet);
+  p.ik_joints = read_packed<int>(t.i, ik_joint_i, ik_joint_count);
+  p.source_feet = read_packed<int>(t.i, source_feet_i, source_feet);
+  p.target_feet = read_packed<int>(t.i, target_feet_i, target_feet);
+  p.source_foot_rest = read_packed<float>(t.f, b3.y, source_feet);
+  p.target_foot_rest = read_packed<float>(t.f, b3.z, target_feet);
   return p;
 }
 

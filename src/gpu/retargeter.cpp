@@ -329,11 +329,13 @@ struct VulkanRetargeter::Impl {
     // Loop iterations of one invocation (every loop of the shader, worst case).
     auto refresh_cost = [&](int j) { return 1LL + (plan.target_subtree_last[j] - j); };
     long long loops = 32 + plan.source_joints + plan.target_joints + static_cast<long long>(plan.ik_chains.size());
+    bool solves = false;
+    for (const auto& chain : plan.ik_chains) solves = solves || chain.solve;
+    const int groundings = foot_contact ? (solves ? 2 : 1) : 0;  // before IK, and again after it
     long long controls_cost = 0;
     for (const auto& c : plan.controls) controls_cost += refresh_cost(c.joint);
-    loops += controls_cost * (foot_contact ? 2 : 1);
-    if (foot_contact)
-      loops += static_cast<long long>(plan.source_feet.size() + plan.target_feet.size()) + refresh_cost(plan.target_pelvis);
+    loops += controls_cost * (1 + groundings);
+    loops += groundings * (static_cast<long long>(plan.source_feet.size() + plan.target_feet.size()) + refresh_cost(plan.target_pelvis));
     for (const auto& chain : plan.ik_chains) {
       if (!chain.solve) continue;
       const long long n = chain.count;

@@ -319,13 +319,22 @@ TEST_P(RealPairs, BoneLengthsHandsFeetFloorAndLimbDirections) {
       left_wins += glm::length(t - a) < glm::length(t - b);
     }
     EXPECT_GE(left_wins, out.frames * 95 / 100) << label;
-    // The target stands on its floor on the frames where the source's feet are on its floor.
+    // The target stands on its floor on the frames where the source's feet are on its floor, each
+    // foot joint measured from its own rest height above its character's lowest rest joint (a chibi
+    // ankle at 12 % of height stands as a human one at 5 % does).
+    auto rest_height = [](const Skeleton& k, const glm::vec3& up, int j) {
+      float lowest = 1e30f;
+      for (int i = 0; i < k.joint_count(); ++i) lowest = std::min(lowest, glm::dot(glm::vec3(k.bind_world[i][3]), up));
+      return glm::dot(glm::vec3(k.bind_world[j][3]), up) - lowest;
+    };
     int contact = 0, grounded = 0;
     float worst_float = 0.0f;
     for (int f = 0; f < out.frames; ++f) {
       float s_low = 1e30f, t_low = 1e30f;
-      for (const auto& n : p.source_feet) s_low = std::min(s_low, glm::dot(glm::vec3(sw[f * ns + ss.find(n)][3]), plan.source_up));
-      for (const auto& n : p.target_feet) t_low = std::min(t_low, glm::dot(glm::vec3(tw[f * nt + ts.find(n)][3]), plan.target_up));
+      for (const auto& n : p.source_feet)
+        s_low = std::min(s_low, glm::dot(glm::vec3(sw[f * ns + ss.find(n)][3]), plan.source_up) - rest_height(ss, plan.source_up, ss.find(n)));
+      for (const auto& n : p.target_feet)
+        t_low = std::min(t_low, glm::dot(glm::vec3(tw[f * nt + ts.find(n)][3]), plan.target_up) - rest_height(ts, plan.target_up, ts.find(n)));
       if (s_low - plan.source_floor > 0.03f * hs) continue;
       ++contact;
       const float gap = std::abs(t_low - plan.target_floor);
@@ -359,9 +368,11 @@ TEST_P(RealPairs, BoneLengthsHandsFeetFloorAndLimbDirections) {
       EXPECT_LE(r.mean_deg, 2.0f);
       EXPECT_LE(r.p95_deg, 10.0f);
     }
-    // CMU onto every target: every contact frame; KayKit's one-second walk (25 contact frames): 84-96 %.
-    EXPECT_GE(grounded, contact * 8 / 10) << label;
-    EXPECT_LE(worst_float, 0.07f * ht) << label;
+    // Every pair, IK off and auto: every contact frame within 3 % of height, the worst 0.030 (KayKit's
+    // walk onto CesiumMan); before the feet were measured from their rest heights, 10 % of CMU's
+    // contact frames onto CesiumMan and 2 % onto the KayKit mannequin (whose ankle stands at 12 %).
+    EXPECT_GE(grounded, contact * 95 / 100) << label;
+    EXPECT_LE(worst_float, 0.035f * ht) << label;
     if (mode == IkMode::kAuto) {
       EXPECT_LE(reach95, 0.002f) << "IK auto: legs reach their goals";
     }

@@ -88,6 +88,8 @@ void expect_packed_fields_equal(const RetargetPlan& p, const RetargetPlan& u) {
   EXPECT_EQ(u.ik_joints, p.ik_joints);
   EXPECT_EQ(u.source_feet, p.source_feet);
   EXPECT_EQ(u.target_feet, p.target_feet);
+  EXPECT_EQ(u.source_foot_rest, p.source_foot_rest);
+  EXPECT_EQ(u.target_foot_rest, p.target_foot_rest);
 }
 
 struct Pair {
