@@ -13,6 +13,7 @@
 #include <string_view>
 #include <vector>
 
+#include "chainshift/contacts.h"
 #include "chainshift/error.h"
 #include "chainshift/matching.h"
 #include "chainshift/retarget.h"
@@ -38,14 +39,16 @@ struct DeviceOptions {
 // when missing; empty when neither variable is set or the folder cannot be made.
 std::string default_pipeline_cache_path();
 
-// One clip's plan and dense source frames (sampled at settings.fps when > 0): what a device runs.
+// One clip's plan and dense source frames (sampled at settings.fps when > 0): what a device runs,
+// and the source's foot contacts (detect_contacts on the plan's source feet).
 struct ClipWork {
   std::string name;
   RetargetPlan plan;
   DenseClip frames;
+  std::vector<FootContact> contacts;
 };
 
-// compile_plan + sampling for one clip. Errors name both files and the clip.
+// compile_plan + sampling + foot contacts for one clip. Errors name both files and the clip.
 Result<ClipWork> prepare_clip(const Rig& source, const Rig& target, const ChainMapping& mapping, const RetargetSettings& settings,
                               const Clip& clip, const std::string& source_file, const std::string& target_file);
 

@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "chainshift/clip.h"
+#include "chainshift/contacts.h"
 #include "chainshift/error.h"
 #include "chainshift/ik.h"
 #include "chainshift/matching.h"
@@ -56,6 +57,7 @@ struct RootMotionSettings {
 };
 
 struct RetargetSettings {
+  ContactSettings contacts;  // foot contact detection on the source (chainshift/contacts.h)
   ChainSettings defaults;
   std::map<std::string, ChainSettings> chains;  // per target chain name, fully resolved
   RootMotionSettings root;

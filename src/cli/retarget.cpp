@@ -51,6 +51,7 @@ struct ClipResult {
   std::string name;         // in the output
   std::string source_clip;  // in the source
   int frames = 0;
+  std::vector<FootContact> contacts;  // the source's foot contacts (frames of the output)
 };
 
 void run_retarget(const RetargetArgs& a) {
@@ -151,7 +152,7 @@ void run_retarget(const RetargetArgs& a) {
     } else {
       bvh_frames = std::move(results_frames[c]);
     }
-    results.push_back({name, clip->name, prepared[c].frames.frames});
+    results.push_back({name, clip->name, prepared[c].frames.frames, prepared[c].contacts});
   }
   if (kind == OutputKind::kGltf)
     io::write_gltf(target, baked, a.output).take();
@@ -171,8 +172,11 @@ void run_retarget(const RetargetArgs& a) {
                               {"score", p.score},
                               {"confidence", p.confidence}});
     j["clips"] = nlohmann::json::array();
-    for (const ClipResult& r : results)
-      j["clips"].push_back({{"name", r.name}, {"source_clip", r.source_clip}, {"frames", r.frames}});
+    for (const ClipResult& r : results) {
+      nlohmann::json contacts = nlohmann::json::array();
+      for (const FootContact& c : r.contacts) contacts.push_back({{"foot", c.name}, {"first", c.first}, {"last", c.last}});
+      j["clips"].push_back({{"name", r.name}, {"source_clip", r.source_clip}, {"frames", r.frames}, {"contacts", contacts}});
+    }
     j["retarget_ms"] = run_ms;  // every clip, on the device (one batch on the GPU)
     j["device"] = device->description();
     j["device_ms"] = device_ms;

@@ -119,6 +119,14 @@ TEST(CliRetarget, JsonReport) {
   ASSERT_EQ(j["clips"].size(), 1u);
   EXPECT_EQ(j["clips"][0]["name"], "cesiumman_walk");
   EXPECT_EQ(j["clips"][0]["frames"], 48);
+  // The source's foot contacts: CesiumMan's two-second walk steps on both feet.
+  std::set<std::string> feet;
+  for (const auto& c : j["clips"][0]["contacts"]) {
+    EXPECT_LE(c["first"].get<int>(), c["last"].get<int>()) << c.dump();
+    EXPECT_LT(c["last"].get<int>(), 48) << c.dump();
+    feet.insert(c["foot"].get<std::string>());
+  }
+  EXPECT_GE(feet.size(), 2u) << j["clips"][0].dump();
   EXPECT_GE(j["retarget_ms"].get<double>(), 0.0);
   EXPECT_TRUE(j["device"].is_string()) << j.dump();
   EXPECT_TRUE(j["notes"].is_array());

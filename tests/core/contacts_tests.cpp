@@ -1,0 +1,146 @@
+// Foot contacts from the source (issue 12 item 1): a synthetic walk whose contacts are known
+// exactly, and the real walks of the bundled data.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <map>
+
+#include "../loaded_rig.h"
+#include "../retarget_util.h"
+#include "chainshift/contacts.h"
+#include "chainshift/device.h"
+
+namespace chainshift {
+namespace {
+
+// A root and two feet; the feet walk in turn: stance (on the ground, still) for `stance` frames, then
+// swing (lifted by 10 % of height in a half sine, moving forward at 2 heights per second).
+struct SyntheticWalk {
+  Skeleton skeleton;
+  DenseClip clip;
+  std::vector<std::pair<int, int>> stance[2];  // per foot: exact contact intervals
+};
+
+SyntheticWalk synthetic_walk(int frames, int stance, int swing, float fps) {
+  SyntheticWalk w;
+  Skeleton& s = w.skeleton;
+  s.names = {"root", "foot.L", "foot.R"};
+  s.parents = {-1, 0, 0};
+  s.rest_local.resize(3);
+  s.rest_local[1].translation = {0.1f, -1.0f, 0.0f};
+  s.rest_local[2].translation = {-0.1f, -1.0f, 0.0f};
+  s.rest_local[0].translation = {0.0f, 1.0f, 0.0f};
+  s.node_local = s.rest_local;
+  s.bind_world.resize(3);
+  local_to_world(s, s.rest_local, s.ancestor_world, s.bind_world);
+  for (const glm::mat4& b : s.bind_world) s.offset.push_back(glm::inverse(b));
+  s.deforms.assign(3, 1);
+  s.end_site.assign(3, 0);
+  const float height = 1.0f;  // the character's height for the detector
+  DenseClip& c = w.clip;
+  c.frames = frames;
+  c.joints = 3;
+  c.ancestor_world.assign(frames, glm::mat4(1.0f));
+  c.local.resize(static_cast<size_t>(frames) * 3);
+  const int period = stance + swing;
+  float x[2] = {0.0f, 0.0f};
+  int open[2] = {-1, -1};
+  for (int f = 0; f < frames; ++f) {
+    c.times.push_back(static_cast<float>(f) / fps);
+    c.local[static_cast<size_t>(f) * 3] = s.rest_local[0];
+    for (int k = 0; k < 2; ++k) {
+      const int phase = (f + k * period / 2) % period;  // the feet half a period apart
+      glm::vec3 p = s.rest_local[1 + k].translation;
+      if (phase < stance) {
+        if (open[k] < 0) open[k] = f;
+      } else {
+        if (open[k] >= 0) w.stance[k].push_back({open[k], f - 1}), open[k] = -1;
+        const float u = static_cast<float>(phase - stance + 1) / static_cast<float>(swing + 1);
+        x[k] += 2.0f * height / fps;
+        p.y += 0.1f * height * std::sin(3.14159265f * u);
+      }
+      p.z = x[k];
+      c.local[static_cast<size_t>(f) * 3 + 1 + k].translation = p;
+    }
+  }
+  for (int k = 0; k < 2; ++k)
+    if (open[k] >= 0) w.stance[k].push_back({open[k], frames - 1});
+  return w;
+}
+
+TEST(Contacts, SyntheticWalkGivesEveryStancePhaseWithinAFrame) {
+  const SyntheticWalk w = synthetic_walk(240, 18, 12, 60.0f);
+  const std::vector<FootContact> contacts = detect_contacts(w.skeleton, w.clip, {1, 2}, {0, 1, 0}, 1.0f);
+  for (int k = 0; k < 2; ++k) {
+    std::vector<FootContact> mine;
+    for (const FootContact& c : contacts)
+      if (c.joint == 1 + k) mine.push_back(c);
+    // Stance phases shorter than the minimum duration (a partial one at the clip's start) are dropped.
+    std::vector<std::pair<int, int>> expected;
+    for (const auto& [a, b] : w.stance[k])
+      if ((b - a) / 60.0f + 1e-6f >= ContactSettings{}.min_duration) expected.push_back({a, b});
+    ASSERT_EQ(mine.size(), expected.size()) << w.skeleton.names[1 + k];
+    for (size_t i = 0; i < expected.size(); ++i) {
+      EXPECT_NEAR(mine[i].first, expected[i].first, 1) << "contact " << i;
+      EXPECT_NEAR(mine[i].last, expected[i].second, 1) << "contact " << i;
+      EXPECT_EQ(mine[i].name, w.skeleton.names[1 + k]);
+    }
+  }
+}
+
+TEST(Contacts, HysteresisAndMinimumDuration) {
+  SyntheticWalk w = synthetic_walk(120, 18, 12, 60.0f);
+  ContactSettings strict;
+  strict.min_duration = 1.0f;  // longer than any stance phase
+  EXPECT_TRUE(detect_contacts(w.skeleton, w.clip, {1, 2}, {0, 1, 0}, 1.0f, strict).empty());
+  // A one-frame clip has no speed, and so no contacts.
+  w.clip.frames = 1;
+  w.clip.times.resize(1);
+  w.clip.local.resize(3);
+  w.clip.ancestor_world.resize(1);
+  EXPECT_TRUE(detect_contacts(w.skeleton, w.clip, {1, 2}, {0, 1, 0}, 1.0f).empty());
+}
+
+// The real walks: prepare_clip lists every foot's contacts. KayKit's Walking_A is in place (its
+// steps are found against the sliding stance foot); cmu_01_01 walks for 23 s and turns: each ankle
+// lands many times, and while in contact it stays within 5 % of height of where it landed (CMU pivots on a foot as it turns).
+TEST(Contacts, RealWalksHaveStepsOnEveryFootAndStillFeetWhileInContact) {
+  struct Walk {
+    const char *source, *reference, *clip, *target;
+    int min_steps;
+    bool over_ground;  // false: an in-place clip (the stance foot slides back under a still root)
+  };
+  const Walk walks[] = {{"cmu_01_01.bvh", "", "", "rigify_human.glb", 10, true},
+                        {"KayKit_Rig_Medium_MovementBasic.glb", "kaykit_mannequin/manny_med_mod.gltf", "Rig_Medium|Walking_A",
+                         "cesiumman/CesiumMan.gltf", 1, false}};
+  for (const Walk& walk : walks) {
+    SCOPED_TRACE(walk.source);
+    const auto s = testing::load(walk.source, walk.reference);
+    const auto t = testing::load(walk.target);
+    const Clip& clip = s->character.clips[*walk.clip ? s->character.find_clip(walk.clip) : 0];
+    const ChainMapping m = match_chains(s->rig, t->rig);
+    const ClipWork work = prepare_clip(s->rig, t->rig, m, {}, clip, walk.source, walk.target).take();
+    ASSERT_FALSE(work.plan.source_feet.empty());
+    const std::vector<glm::mat4> world = world_transforms(s->character.skeleton, work.frames);
+    const int nj = work.frames.joints;
+    const float h = s->rig.frame.height;
+    // Every ankle (the first foot joint of each leg) has its steps.
+    std::map<int, int> steps;
+    for (const FootContact& c : work.contacts) {
+      ++steps[c.joint];
+      ASSERT_LE(c.first, c.last);
+      const glm::vec3 a(world[static_cast<size_t>(c.first) * nj + c.joint][3]);
+      for (int f = c.first; f <= c.last && walk.over_ground; ++f) {
+        glm::vec3 d = glm::vec3(world[static_cast<size_t>(f) * nj + c.joint][3]) - a;
+        d -= s->rig.frame.up * glm::dot(d, s->rig.frame.up);
+        EXPECT_LE(glm::length(d), 0.05f * h) << c.name << " frames " << c.first << "-" << c.last << " at " << f;
+      }
+    }
+    int ankles_with_steps = 0;
+    for (const auto& [joint, n] : steps) ankles_with_steps += n >= walk.min_steps;
+    EXPECT_GE(ankles_with_steps, 2) << "both feet step";
+  }
+}
+
+}  // namespace
+}  // namespace chainshift
