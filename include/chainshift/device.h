@@ -57,6 +57,7 @@ Result<ClipWork> prepare_clip(const Rig& source, const Rig& target, const ChainM
 struct DeviceWork {
   const RetargetPlan* plan = nullptr;
   const DenseClip* frames = nullptr;
+  const std::vector<FootContact>* contacts = nullptr;  // the source's, for planting (may be null)
 };
 
 // One DeviceWork per clip, appended to *work (the clips must stay where they are during run()).

@@ -40,6 +40,11 @@ struct ChainSettings {
   float tolerance = 1e-4f;  // fraction of the chain length
   float d = 1.0f;           // 0: keep the source's offset (relative to height); 1: scale it to the target's proportions
   Anchor anchor = Anchor::kAuto;
+  // Planting (issue 12): while the source's foot at this chain's end is in contact, the goal stays
+  // where the foot landed (horizontally), blended in and out over `blend_frames` frames. Needs the
+  // clip's contacts (retarget_clip's `contacts`); only for chains that solve.
+  bool plant = true;
+  int blend_frames = 4;
 };
 
 struct RootMotionSettings {
@@ -137,6 +142,8 @@ struct RetargetPlan {
     float tolerance = 1e-4f;
     float d = 1.0f;
     Anchor anchor = Anchor::kRelative;  // never kAuto
+    bool plant = false;  // solves, and planting is on for it
+    int blend_frames = 4;
   };
   std::vector<IkChain> ik_chains;
   std::vector<int> ik_joints;
@@ -211,8 +218,15 @@ Status retarget_frame(const RetargetPlan& plan, std::span<const Transform> sourc
                       std::span<Transform> target_local, FrameScratch& scratch);
 
 // Every frame of a dense source clip, on `threads` threads (0 = all cores). Returns the target's
-// dense clip at the same times. Errors: an invalid plan, a clip whose joints or arrays do not fit.
-Result<DenseClip> retarget_clip(const RetargetPlan& plan, const DenseClip& source, int threads = 0);
+// dense clip at the same times. With `contacts` (the source's, detect_contacts on this clip), every
+// chain with `plant` holds its goal where the foot landed during each contact of its source end.
+// Errors: an invalid plan, a clip whose joints or arrays do not fit.
+Result<DenseClip> retarget_clip(const RetargetPlan& plan, const DenseClip& source, int threads = 0,
+                                const std::vector<FootContact>* contacts = nullptr);
+
+// Whether `contacts` make a difference to this plan: a chain plants and one of its source ends has
+// a contact.
+bool plants(const RetargetPlan& plan, const std::vector<FootContact>& contacts);
 
 // The source floor for a clip under FloorMode::kClip: the 5th percentile of its lowest joint.
 float clip_floor(const Skeleton& source, const Clip& clip, const glm::vec3& up);

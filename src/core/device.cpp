@@ -18,7 +18,7 @@ class CpuDevice final : public Device {
     out.reserve(work.size());
     for (const DeviceWork& w : work) {
       if (!w.plan || !w.frames) return Error("Device::run: a work item without a plan or frames", ErrorCode::kInvalidArgument);
-      Result<DenseClip> clip = retarget_clip(*w.plan, *w.frames, threads);
+      Result<DenseClip> clip = retarget_clip(*w.plan, *w.frames, threads, w.contacts);
       if (!clip) return clip.error();
       out.push_back(std::move(clip).value());
     }
@@ -68,7 +68,7 @@ Result<ClipWork> prepare_clip(const Rig& source, const Rig& target, const ChainM
 }
 
 void append_work(const std::vector<ClipWork>& clips, std::vector<DeviceWork>* work) {
-  for (const ClipWork& c : clips) work->push_back({&c.plan, &c.frames});
+  for (const ClipWork& c : clips) work->push_back({&c.plan, &c.frames, &c.contacts});
 }
 
 std::unique_ptr<Device> make_cpu_device(std::string why) { return std::make_unique<CpuDevice>(std::move(why)); }

@@ -614,6 +614,8 @@ void apply_settings(RetargetPlan& plan, const RetargetSettings& settings) {
     chain.tolerance = cs.tolerance;
     chain.d = cs.d;
     chain.anchor = cs.anchor == Anchor::kAuto ? Anchor::kRelative : cs.anchor;
+    chain.plant = chain.solve && cs.plant;
+    chain.blend_frames = std::max(0, cs.blend_frames);
   }
   const RootMotionSettings& rm = settings.root;
   plan.root_rules.foot_contact = rm.foot_contact && !plan.same_rig && !plan.target_feet.empty() && !plan.source_feet.empty();

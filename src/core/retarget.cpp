@@ -460,8 +460,8 @@ FrameTables frame_tables(const RetargetPlan& plan, FrameScratch& sc) {
 // What follows imitation for one frame, when it involves control joints or IK: control joints,
 // foot contact (when `contact`), chain-goal scaling and IK, foot contact again after IK, control
 // joints again.
-void finish_frame(const RetargetPlan& plan, bool contact,
-                  const glm::mat4* sw, const TargetWorld& t, Transform* out, FrameScratch& sc) {
+void finish_frame(const RetargetPlan& plan, bool contact, const glm::mat4* sw, const TargetWorld& t, Transform* out,
+                  FrameScratch& sc, const glm::vec4* plant) {
   glm::mat4* tw = t.world;
   glm::mat4* tl = t.local;
   const glm::quat M = plan.source_to_target;
@@ -530,6 +530,12 @@ void finish_frame(const RetargetPlan& plan, bool contact,
         goal += plan.target_up * (plan.target_floor + above - glm::dot(goal, plan.target_up));
       }
     }
+    // Planting: the goal moves toward where the foot landed, horizontally, by the plant's weight.
+    if (plant && plant[ci].w > 0.0f) {
+      glm::vec3 landed(plant[ci]);
+      landed += plan.target_up * (glm::dot(goal, plan.target_up) - glm::dot(landed, plan.target_up));
+      goal += (landed - goal) * plant[ci].w;
+    }
     for (int q = 0; q < n; ++q) sc.points[q] = pos(node_world(q));
     for (int q = 0; q + 1 < n; ++q) sc.lengths[q] = glm::length(sc.points[q + 1] - sc.points[q]);
     IkParams params;
@@ -559,9 +565,9 @@ void finish_frame(const RetargetPlan& plan, bool contact,
 }
 
 // Frames source[0..3] (repeats allowed) side by side; writes out[k] for k < count.
-void evaluate_frames(const RetargetPlan& plan,
-                     const Transform* const source[kLanes], const glm::mat4* const source_ancestor[kLanes],
-                     Transform* const out[kLanes], int count, FrameScratch& sc) {
+// `plant[k]`: per IK chain, the landing point and weight of frame k (or null: no planting).
+void evaluate_frames(const RetargetPlan& plan, const Transform* const source[kLanes], const glm::mat4* const source_ancestor[kLanes],
+                     Transform* const out[kLanes], int count, FrameScratch& sc, const glm::vec4* const plant[kLanes] = nullptr) {
   const int nt = plan.target_joints;
   // Sizes: checked by the public entry points (retarget_frame, retarget_clip: validate()).
   const LaneScratch l = lane_scratch(plan, sc);
@@ -718,7 +724,7 @@ void evaluate_frames(const RetargetPlan& plan,
       f.target.offset(j) = glm::vec4(o[k], o[4 + k], o[8 + k], o[12 + k]);
       f.target.local[j] = plan.driver[j] >= 0 || j == pj ? lane_matrix(target_local(j), k) : plan.target_rest_matrix[j];
     }
-    finish_frame(plan, contact && controls, f.source_world, f.target, out[k], sc);
+    finish_frame(plan, contact && controls, f.source_world, f.target, out[k], sc, plant ? plant[k] : nullptr);
   }
 }
 
@@ -759,7 +765,67 @@ Status retarget_frame(const RetargetPlan& plan, std::span<const Transform> sourc
   return ok_status();
 }
 
-Result<DenseClip> retarget_clip(const RetargetPlan& plan, const DenseClip& source, int threads) {
+bool plants(const RetargetPlan& plan, const std::vector<FootContact>& contacts) {
+  for (const auto& chain : plan.ik_chains)
+    if (chain.plant)
+      for (const FootContact& c : contacts)
+        if (c.joint == chain.source_end) return true;
+  return false;
+}
+
+namespace {
+
+// Per frame and IK chain: (landing point, weight). A contact of a planting chain's source end lands
+// where the unplanted evaluation puts the chain's end at the contact's first frame; the weight rises
+// over blend_frames frames after it and falls over those before its last frame.
+std::vector<glm::vec4> plant_table(const RetargetPlan& plan, const DenseClip& source, const std::vector<FootContact>& contacts) {
+  const size_t nc = plan.ik_chains.size();
+  std::vector<glm::vec4> table(static_cast<size_t>(source.frames) * nc, glm::vec4(0.0f));
+  FrameScratch scratch;
+  scratch.reserve(plan);
+  std::vector<Transform> pose(plan.target_joints);
+  std::vector<glm::mat4> world(plan.target_joints);
+  for (size_t ci = 0; ci < nc; ++ci) {
+    const auto& chain = plan.ik_chains[ci];
+    if (!chain.plant || chain.count <= 0) continue;
+    const int end = chain.virtual_control >= 0 ? plan.controls[chain.virtual_control].joint : plan.ik_joints[chain.first + chain.count - 1];
+    for (const FootContact& c : contacts) {
+      if (c.joint != chain.source_end || c.first < 0 || c.last >= source.frames || c.first > c.last) continue;
+      // Where the unplanted evaluation puts the chain's end at frame f.
+      auto end_at = [&](int f) {
+        const Transform* lane[kLanes] = {source.frame(f).data(), nullptr, nullptr, nullptr};
+        lane[1] = lane[2] = lane[3] = lane[0];
+        const glm::mat4* ancestor[kLanes] = {&source.ancestor_world[f], &source.ancestor_world[f], &source.ancestor_world[f],
+                                             &source.ancestor_world[f]};
+        Transform* const to[kLanes] = {pose.data(), nullptr, nullptr, nullptr};
+        evaluate_frames(plan, lane, ancestor, to, 1, scratch);
+        for (int j = 0; j < plan.target_joints; ++j) {
+          const int p = plan.target_parents[j];
+          world[j] = (p >= 0 ? world[p] : plan.target_ancestor[0]) * pose[j].matrix();
+        }
+        return glm::vec3(world[end][3]);
+      };
+      const glm::vec3 landed = end_at(c.first);
+      // A foot that slides through its contact (an in-place clip's stance foot, carried back under a
+      // still root) has nowhere to stay: it is not planted. Slides beyond a tenth of the pelvis height.
+      glm::vec3 slide = end_at(c.last) - landed;
+      slide -= plan.target_up * glm::dot(slide, plan.target_up);
+      const float pelvis_height = glm::dot(plan.target_pelvis_rest, plan.target_up) - plan.target_floor;
+      if (glm::length(slide) > 0.1f * std::abs(pelvis_height)) continue;
+      const float ramp = static_cast<float>(chain.blend_frames + 1);
+      for (int f = c.first; f <= c.last; ++f) {
+        const float w = std::min({1.0f, static_cast<float>(f - c.first + 1) / ramp, static_cast<float>(c.last - f + 1) / ramp});
+        table[static_cast<size_t>(f) * nc + ci] = glm::vec4(landed, w);
+      }
+    }
+  }
+  return table;
+}
+
+}  // namespace
+
+Result<DenseClip> retarget_clip(const RetargetPlan& plan, const DenseClip& source, int threads,
+                                const std::vector<FootContact>* contacts) {
   if (Status valid = validate(plan); !valid) return valid.error();
   if (source.joints != plan.source_joints)
     return Error("retarget_clip: the source clip has " + std::to_string(source.joints) + " joints, the plan's source " +
@@ -775,6 +841,9 @@ Result<DenseClip> retarget_clip(const RetargetPlan& plan, const DenseClip& sourc
   out.times = source.times;
   out.local.resize(static_cast<size_t>(out.frames) * out.joints);
   out.ancestor_world.assign(out.frames, plan.target_ancestor[0]);
+  std::vector<glm::vec4> plant;
+  if (contacts && plants(plan, *contacts)) plant = plant_table(plan, source, *contacts);
+  const size_t nc = plan.ik_chains.size();
   int workers = threads > 0 ? threads : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
   workers = std::max(1, std::min(workers, out.frames / 16 + 1));
   const size_t nt = static_cast<size_t>(out.joints);
@@ -789,13 +858,15 @@ Result<DenseClip> retarget_clip(const RetargetPlan& plan, const DenseClip& sourc
       const Transform* source_local[kLanes];
       const glm::mat4* ancestor[kLanes];
       Transform* to[kLanes];
+      const glm::vec4* planted[kLanes];
       for (int k = 0; k < kLanes; ++k) {
         const int frame = f + std::min(k, count - 1);  // a short last group repeats its last frame
         source_local[k] = source.frame(frame).data();
         ancestor[k] = &source.ancestor_world[frame];
         to[k] = out.local.data() + (f + k) * nt;  // only the first `count` are written
+        planted[k] = plant.empty() ? nullptr : plant.data() + static_cast<size_t>(frame) * nc;
       }
-      evaluate_frames(plan, source_local, ancestor, to, count, scratch);
+      evaluate_frames(plan, source_local, ancestor, to, count, scratch, plant.empty() ? nullptr : planted);
     }
   };
   if (workers == 1) {

@@ -100,8 +100,16 @@ class SettingsReader {
         else if (v == "world") c.anchor = Anchor::kWorld;
         else if (v == "floor") c.anchor = Anchor::kFloor;
         else fail(at, "unknown anchor '" + v + "' (expected auto, relative, world or floor)");
+      } else if (key == "plant") {
+        if (!value.is_boolean()) fail(at, "must be true or false, not " + std::string(value.type_name()));
+        c.plant = value.get<bool>();
+      } else if (key == "blend_frames") {
+        if (!value.is_number_integer()) fail(at, "must be an integer, not " + std::string(value.type_name()));
+        const auto n = value.get<long long>();
+        if (n < 0 || n > 1000) fail(at, "must be between 0 and 1000, not " + std::to_string(n));
+        c.blend_frames = static_cast<int>(n);
       } else {
-        fail(at, "unknown key (expected ik, solver, iterations, tolerance, d or anchor)");
+        fail(at, "unknown key (expected ik, solver, iterations, tolerance, d, anchor, plant or blend_frames)");
       }
     }
     return c;

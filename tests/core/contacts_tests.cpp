@@ -2,6 +2,7 @@
 // exactly, and the real walks of the bundled data.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <map>
 
@@ -140,6 +141,60 @@ TEST(Contacts, RealWalksHaveStepsOnEveryFootAndStillFeetWhileInContact) {
     for (const auto& [joint, n] : steps) ankles_with_steps += n >= walk.min_steps;
     EXPECT_GE(ankles_with_steps, 2) << "both feet step";
   }
+}
+
+}  // namespace
+}  // namespace chainshift
+
+namespace chainshift {
+namespace {
+
+// Planting (issue 12 item 2): during each contact the target's foot stays where it landed, and the
+// blend in and out moves it continuously.
+TEST(Planting, PlantedFeetStayWhereTheyLandedAndTheBlendIsContinuous) {
+  const auto s = testing::load("cmu_01_01.bvh");
+  const auto t = testing::load("rigify_human.glb");
+  const ChainMapping m = match_chains(s->rig, t->rig);
+  const ClipWork work = prepare_clip(s->rig, t->rig, m, {}, s->character.clips[0], "cmu", "rigify").take();
+  const RetargetPlan& plan = work.plan;
+  ASSERT_TRUE(plants(plan, work.contacts));
+  const DenseClip planted = retarget_clip(plan, work.frames, 0, &work.contacts).take();
+  const DenseClip free = retarget_clip(plan, work.frames).take();
+  const Skeleton& ts = t->character.skeleton;
+  const std::vector<glm::mat4> wp = world_transforms(ts, planted), wf = world_transforms(ts, free);
+  const int nt = plan.target_joints;
+  const float h = t->rig.frame.height;
+  const glm::vec3 up = plan.target_up;
+  auto flat = [&](glm::vec3 v) { return v - up * glm::dot(v, up); };
+  std::vector<float> travel;
+  float worst_jump_planted = 0.0f, worst_jump_free = 0.0f;
+  int chains = 0;
+  for (const auto& chain : plan.ik_chains) {
+    if (!chain.plant) continue;
+    ++chains;
+    const int end = plan.ik_joints[chain.first + chain.count - 1];
+    auto at = [&](const std::vector<glm::mat4>& w, int f) { return glm::vec3(w[static_cast<size_t>(f) * nt + end][3]); };
+    for (int f = 1; f < planted.frames; ++f) {
+      worst_jump_planted = std::max(worst_jump_planted, glm::length(at(wp, f) - at(wp, f - 1)));
+      worst_jump_free = std::max(worst_jump_free, glm::length(at(wf, f) - at(wf, f - 1)));
+    }
+    for (const FootContact& c : work.contacts) {
+      if (c.joint != chain.source_end) continue;
+      const int a = c.first + chain.blend_frames, b = c.last - chain.blend_frames;  // full weight
+      for (int f = a + 1; f <= b; ++f) travel.push_back(glm::length(flat(at(wp, f) - at(wp, a))) / h);
+    }
+  }
+  ASSERT_EQ(chains, 2);
+  ASSERT_FALSE(travel.empty());
+  std::sort(travel.begin(), travel.end());
+  const float median = travel[travel.size() / 2], p95 = travel[travel.size() * 95 / 100];
+  std::printf("planted feet: horizontal travel during full-weight contact frames median %.2e, p95 %.2e of height; "
+              "worst frame-to-frame foot jump %.4f planted, %.4f free (of height)\n",
+              median, p95, worst_jump_planted / h, worst_jump_free / h);
+  EXPECT_LE(median, 1e-4f);  // where the leg reaches its goal, the foot holds to 1e-4 of height
+  EXPECT_LE(p95, 1e-3f);
+  // Continuous: no jump of a foot beyond the free motion's own by more than 2 % of height.
+  EXPECT_LE(worst_jump_planted, worst_jump_free + 0.02f * h);
 }
 
 }  // namespace
