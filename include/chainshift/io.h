@@ -48,8 +48,17 @@ struct LoadOptions {
   LoadLimits limits;
 };
 
-// The options the readers use when none are given. The command line sets allow_outside_uris from
-// --allow-outside-uris before reading anything; change it only while no reader runs.
+// "joints=200000,depth=5000,file_bytes=4G": each KEY, a LoadLimits field without "max_" (file_bytes,
+// buffer_bytes, data_uri_bytes, joints, depth, frames, channels, duration_s, total_keys), sets that
+// limit of `limits` to VALUE, a whole number above 0 (the byte limits may end in K, M or G, powers of
+// 1024; duration_s: seconds, any number above 0); the other limits keep their values. An unknown key
+// or a bad value is an Error naming it ("--limits: ..."). format_load_limits writes the same form.
+Result<LoadLimits> parse_load_limits(const std::string& text, LoadLimits limits = {});
+std::string format_load_limits(const LoadLimits& limits);
+
+// The options the readers use when none are given (the JSON readers too, for max_file_bytes). The
+// command line sets them from --allow-outside-uris and --limits before reading anything; change them
+// only while no reader runs.
 LoadOptions& default_load_options();
 
 // By extension: .gltf / .glb -> read_gltf, .bvh -> read_bvh.

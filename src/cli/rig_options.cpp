@@ -8,6 +8,23 @@ void add_input_options(CLI::App* app) {
   app->add_flag_callback(
       "--allow-outside-uris", [] { io::default_load_options().allow_outside_uris = true; },
       "Let a glTF's buffer and image URIs name files outside the model's folder (off: such a URI is an error)");
+  // Checked by the validator (a bad value is a usage error), applied by the callback.
+  app->add_option_function<std::string>(
+         "--limits", [](const std::string& text) {
+           io::LoadLimits& limits = io::default_load_options().limits;
+           limits = io::parse_load_limits(text, limits).take();
+         },
+         "What a file read may hold, KEY=VALUE,... (any subset; a refused file names the limit it passed). "
+         "Defaults: " + io::format_load_limits(io::LoadLimits{}) +
+             " (bytes may end in K, M or G; duration_s in seconds)")
+      ->check(CLI::Validator(
+          [](std::string& text) -> std::string {
+            const auto parsed = io::parse_load_limits(text);
+            if (parsed.ok()) return "";
+            const std::string m = parsed.error().what(), prefix = "--limits: ";
+            return m.rfind(prefix, 0) == 0 ? m.substr(prefix.size()) : m;
+          },
+          "KEY=VALUE,..."));
 }
 
 void RigArgs::add_to(CLI::App* app, const std::string& suffix, const std::string& who) {

@@ -13,8 +13,9 @@
 
 namespace chainshift::cli {
 
-// Adds --allow-outside-uris (glTF buffer and image URIs may point outside the model's folder), which
-// sets io::default_load_options() for every file the command reads.
+// Adds --allow-outside-uris (glTF buffer and image URIs may point outside the model's folder) and
+// --limits KEY=VALUE,... (io::parse_load_limits), which set io::default_load_options() for every file
+// the command reads.
 void add_input_options(CLI::App* app);
 
 struct RigArgs {

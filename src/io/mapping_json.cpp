@@ -6,6 +6,7 @@
 #include <nlohmann/json.hpp>
 
 #include "chainshift/io.h"
+#include "io_util.h"
 
 namespace chainshift::io {
 
@@ -14,12 +15,9 @@ using nlohmann::json;
 namespace {
 
 json parse_file(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw Error(path + ": cannot open file");
-  std::stringstream ss;
-  ss << in.rdbuf();
+  const std::string text = read_file_limited(path, default_load_options().limits.max_file_bytes);
   try {
-    return json::parse(ss.str());
+    return json::parse(text);
   } catch (const json::exception& e) {
     throw Error(path + ": not valid JSON: " + e.what());
   }

@@ -8,6 +8,7 @@
 #include <nlohmann/json.hpp>
 
 #include "chainshift/io.h"
+#include "io_util.h"
 
 namespace chainshift::io {
 
@@ -152,12 +153,13 @@ Result<RetargetSettings> parse_settings(const std::string& path, const std::stri
 }
 
 Result<RetargetSettings> read_settings(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) return Error(path + ": cannot open settings file");
-  std::stringstream ss;
-  ss << in.rdbuf();
-  if (in.bad()) return Error(path + ": cannot read settings file");
-  return parse_settings(path, ss.str());
+  std::string text;
+  try {
+    text = read_file_limited(path, default_load_options().limits.max_file_bytes);
+  } catch (const Error& e) {
+    return e;
+  }
+  return parse_settings(path, text);
 }
 
 std::vector<std::string> settings_chains_unknown_to(const RetargetSettings& settings, const Rig& target) {

@@ -1,5 +1,5 @@
-// Hostile input through the command (issue 15): --allow-outside-uris on every command that reads
-// characters, inspect's output on deep trees, clip names that try to leave the output folder, and
+// Hostile input through the command (issue 15): --allow-outside-uris and --limits on every command
+// that reads characters, inspect's output on deep trees, clip names that try to leave the output folder, and
 // byte-identical bake outputs whatever --jobs is. The inputs are made at test time.
 #include <gtest/gtest.h>
 
@@ -171,6 +171,68 @@ TEST(HostileCli, BakeOutputsAreByteIdenticalAcrossRunsAndJobCounts) {
       EXPECT_TRUE(bytes == reference.at(file)) << key << ": " << file << " differs from " << first_of_format[format];
     }
   }
+}
+
+TEST(HostileCli, EveryLimitIsSettableFromTheCommandLine) {
+  TempDir dir;
+  const std::string walk = data_path("cesiumman_walk.bvh");  // 48 frames over 1.6 s, 19 joints + End Sites
+  const std::string man = data_path("cesiumman/CesiumMan.gltf");
+  // Each limit lowered under the file's own figures: a clean refusal naming the limit.
+  const std::vector<std::pair<std::string, std::string>> lowered = {
+      {"file_bytes=1K", "max_file_bytes"}, {"joints=10", "max_joints"},       {"depth=3", "max_depth"},
+      {"frames=10", "max_frames"},         {"channels=20", "max_channels"},   {"duration_s=0.5", "max_duration_s"}};
+  for (const auto& [setting, limit] : lowered) {
+    const RunResult r = run_chainshift({"inspect", walk, "--limits", setting});
+    EXPECT_TRUE(r.failed_cleanly()) << setting << ": " << r.describe();
+    EXPECT_NE(r.err.find(walk + ": "), std::string::npos) << r.describe();
+    EXPECT_NE(r.err.find("LoadLimits::" + limit), std::string::npos) << setting << ": " << r.describe();
+  }
+  for (const auto& [setting, limit] : std::vector<std::pair<std::string, std::string>>{
+           {"buffer_bytes=1000", "max_buffer_bytes"}, {"total_keys=1000", "max_total_keys"}}) {
+    const RunResult r = run_chainshift({"inspect", man, "--limits", setting});
+    EXPECT_TRUE(r.failed_cleanly()) << setting << ": " << r.describe();
+    EXPECT_NE(r.err.find("LoadLimits::" + limit), std::string::npos) << setting << ": " << r.describe();
+  }
+  // Several at once, at the file's own figures: it loads; on every command that reads files.
+  const std::string exact = "joints=24,frames=48,depth=1000,file_bytes=" + std::to_string(fs::file_size(walk));
+  EXPECT_TRUE(run_chainshift({"inspect", walk, "--limits", exact}).succeeded());
+  const RunResult matched = run_chainshift({"match", walk, man, "--limits", "frames=10"});
+  EXPECT_TRUE(matched.failed_cleanly()) << matched.describe();
+  const RunResult baked = run_chainshift({"bake", "--source", walk, "--target", man, "--out", dir.file("out"), "--device",
+                                          "cpu", "--limits", "joints=10"});
+  EXPECT_TRUE(baked.failed_cleanly()) << baked.describe();
+  EXPECT_NE(baked.err.find("LoadLimits::max_joints"), std::string::npos) << baked.describe();
+  // The JSON readers (settings, mapping, armature) take max_file_bytes too.
+  write_all(dir.file("settings.json"), R"({"defaults": {"ik": "off"}})" + std::string(1 << 20, ' '));
+  const RunResult settings = run_chainshift({"retarget", walk, man, "-o", dir.file("w.glb"), "--device", "cpu", "--settings",
+                                             dir.file("settings.json"), "--limits", "file_bytes=1M"});
+  EXPECT_TRUE(settings.failed_cleanly()) << settings.describe();
+  EXPECT_NE(settings.err.find(dir.file("settings.json") + ": the file size in bytes is " + std::to_string((1 << 20) + 27) +
+                              ", over the limit of 1048576 (LoadLimits::max_file_bytes)"),
+            std::string::npos)
+      << settings.describe();
+  EXPECT_FALSE(fs::exists(dir.file("w.glb")));
+  // A raised limit lets a file through that the default refuses (a BVH 2000 levels deep).
+  std::string deep = "HIERARCHY\nROOT j0\n{\n OFFSET 0 0 0\n CHANNELS 3 Zrotation Xrotation Yrotation\n";
+  for (int i = 1; i < 2000; ++i) deep += "JOINT j" + std::to_string(i) + "\n{\n OFFSET 0 1 0\n";
+  deep += "End Site\n{\n OFFSET 0 1 0\n}\n";
+  for (int i = 1; i < 2000; ++i) deep += "}\n";
+  write_all(dir.file("deep.bvh"), deep + "}\nMOTION\nFrames: 1\nFrame Time: 0.0333\n0 0 0\n");
+  EXPECT_TRUE(run_chainshift({"inspect", dir.file("deep.bvh")}).failed_cleanly());
+  const RunResult raised = run_chainshift({"inspect", dir.file("deep.bvh"), "--limits", "depth=5000"});
+  EXPECT_TRUE(raised.succeeded()) << raised.describe();
+  // Bad keys and values are usage errors naming --limits; --help prints the defaults.
+  for (const std::string bad : {"jionts=10", "joints=0", "joints=-1", "joints=ten", "file_bytes=1T", "frames", "duration_s=0",
+                                "duration_s=nan", "joints=99999999999999999999999"}) {
+    const RunResult r = run_chainshift({"inspect", walk, "--limits", bad});
+    EXPECT_TRUE(r.exited && r.code == 2) << bad << ": " << r.describe();
+    EXPECT_NE(r.err.find("--limits"), std::string::npos) << bad << ": " << r.describe();
+  }
+  const RunResult help = run_chainshift({"inspect", "--help"});
+  EXPECT_NE(help.out.find("file_bytes=1G,buffer_bytes=1G,data_uri_bytes=256M,joints=65536,depth=1000,frames=2000000,"
+                          "channels=100000,duration_s=86400,total_keys=50000000"),
+            std::string::npos)
+      << help.out;
 }
 
 }  // namespace
