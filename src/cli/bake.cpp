@@ -6,7 +6,10 @@
 // pair, jobs on worker threads. Jobs are numbered from 0 (k = source_index * targets +
 // target_index), in --shard, the progress lines and the report alike. A failing job is reported
 // and the others go on; the exit code is 0 only when every job of this shard succeeded. No job
-// writes over an input of the run (a job that would fails).
+// writes over an input of the run (a job that would fails). SIGINT or SIGTERM stops the bake
+// between jobs and between clips: finished outputs and the report are kept, the jobs that did not
+// run are listed, and the exit code is 128 + the signal's number.
+#include <signal.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -109,6 +112,7 @@ struct Job {
 };
 
 struct JobResult {
+  bool ran = false;  // false: not started, or stopped by an interruption before its outputs were written
   bool ok = false;
   std::string error;
   std::vector<std::string> outputs;
@@ -119,6 +123,74 @@ struct JobResult {
   std::vector<ClipInfo> clips;
   double ms = 0.0;
 };
+
+// ---- Interruption (SIGINT, SIGTERM) ----
+
+// The number of the signal that interrupted the bake, 0 while none has. The handler does only what
+// is async-signal-safe (a lock-free atomic store, write(2)); workers read it before each job and
+// each clip, never in the middle of a write, so no output is left half-written.
+std::atomic<int> g_interrupted{0};
+static_assert(std::atomic<int>::is_always_lock_free);
+
+extern "C" void on_interrupt(int signal_number) {
+  g_interrupted.store(signal_number);
+  static const char kLine[] = "\nchainshift: interrupted: stopping after the clips in progress (a second signal ends at once)\n";
+  const ssize_t written = ::write(STDERR_FILENO, kLine, sizeof kLine - 1);
+  (void)written;
+}
+
+// Installs on_interrupt for SIGINT and SIGTERM while a bake runs (one signal each: SA_RESETHAND
+// makes a second one end the process at once), unless the signal was ignored when the command
+// started (a background job of a script); restores the previous handlers.
+class InterruptHandlers {
+ public:
+  InterruptHandlers() {
+    g_interrupted.store(0);
+    struct sigaction action {};
+    action.sa_handler = on_interrupt;
+    sigemptyset(&action.sa_mask);
+    action.sa_flags = SA_RESTART | SA_RESETHAND;  // reads and writes in progress go on
+    for (int k = 0; k < 2; ++k) {
+      sigaction(kSignals[k], nullptr, &previous_[k]);
+      if (previous_[k].sa_handler != SIG_IGN) sigaction(kSignals[k], &action, nullptr);
+    }
+  }
+  ~InterruptHandlers() {
+    for (int k = 0; k < 2; ++k) sigaction(kSignals[k], &previous_[k], nullptr);
+  }
+  InterruptHandlers(const InterruptHandlers&) = delete;
+  InterruptHandlers& operator=(const InterruptHandlers&) = delete;
+
+ private:
+  static constexpr int kSignals[2] = {SIGINT, SIGTERM};
+  struct sigaction previous_[2] {};
+};
+
+std::string signal_name(int signal_number) {
+  return signal_number == SIGINT ? "SIGINT" : signal_number == SIGTERM ? "SIGTERM" : "signal " + std::to_string(signal_number);
+}
+
+// Thrown inside a job that an interruption stopped before its outputs were written.
+class Interrupted : public Error {
+ public:
+  Interrupted() : Error("not run: the bake was interrupted by " + signal_name(g_interrupted.load())) {}
+};
+
+void stop_if_interrupted() {
+  if (g_interrupted.load() != 0) throw Interrupted();
+}
+
+// "3, 5-9, 12": job indices, runs of consecutive ones as ranges.
+std::string index_list(const std::vector<int>& indices) {
+  std::string out;
+  for (size_t i = 0; i < indices.size();) {
+    size_t j = i;
+    while (j + 1 < indices.size() && indices[j + 1] == indices[j] + 1) ++j;
+    out += (out.empty() ? "" : ", ") + std::to_string(indices[i]) + (j > i ? "-" + std::to_string(indices[j]) : "");
+    i = j + 1;
+  }
+  return out;
+}
 
 // Targets are read once and shared by every job that needs them (read-only after loading).
 class TargetCache {
@@ -279,6 +351,7 @@ class Progress {
 
 void run_bake(const BakeArgs& a) {
   const auto start = std::chrono::steady_clock::now();
+  const InterruptHandlers interrupt_handlers;
   const Shard shard = parse_shard(a.shard);
   BakeContext ctx{a, a.settings.empty() ? RetargetSettings{} : io::read_settings(a.settings).take(), {}, {}, 0, {}};
   if (a.fps >= 0.0f) ctx.settings.fps = a.fps;
@@ -337,18 +410,21 @@ void run_bake(const BakeArgs& a) {
 
   std::vector<JobResult> results(mine.size());
   Progress progress(static_cast<int>(mine.size()));
-  // Runs fn(i) for i in [first, last) on the workers; an exception fails job i only.
+  // Runs fn(i) for i in [first, last) on the workers; an exception fails job i only. Once the bake
+  // is interrupted, no fn(i) starts (the job did not run) unless `always`.
   auto fail = [&](size_t i, const std::exception& e) {
     JobResult& r = results[i];
+    r.ran = dynamic_cast<const Interrupted*>(&e) == nullptr;
     r.ok = false;
     r.error = e.what();
     r.clips.clear();
   };
-  auto parallel = [&](size_t first, size_t last, const auto& fn) {
+  auto parallel = [&](size_t first, size_t last, const auto& fn, bool always = false) {
     std::atomic<size_t> next{first};
     auto worker = [&] {
       for (size_t i = next++; i < last; i = next++) {
         try {
+          if (!always) stop_if_interrupted();
           fn(i);
         } catch (const std::exception& e) {
           fail(i, e);
@@ -375,13 +451,16 @@ void run_bake(const BakeArgs& a) {
         PreparedJob p = prepare_job(ctx, mine[i]);
         std::vector<DeviceWork> work;
         append_work(p.clips, ctx.settings, &work);
-        p.results = device->run(work, ctx.clip_threads, nullptr);
-        write_job(ctx, mine[i], p, results[i]);
-        results[i].ok = true;
+        for (const DeviceWork& clip : work) {  // a clip at a time, to stop between clips
+          stop_if_interrupted();
+          p.results.push_back(std::move(device->run({clip}, ctx.clip_threads, nullptr).front()));
+        }
+        write_job(ctx, mine[i], p, results[i]);  // once every clip is done, the job is written whatever comes
+        results[i].ran = results[i].ok = true;
       } catch (const std::exception& e) {
         fail(i, e);
       }
-      finish(i);
+      if (results[i].ran) finish(i);
     });
   } else {
     // GPU: groups of jobs; the workers read and compile a group, the device retargets every clip of
@@ -392,9 +471,16 @@ void run_bake(const BakeArgs& a) {
       std::vector<std::optional<PreparedJob>> prepared(last - first);
       parallel(first, last, [&](size_t i) {
         job_start[i] = std::chrono::steady_clock::now();
-        results[i].ok = true;
+        results[i].ran = results[i].ok = true;
         prepared[i - first] = prepare_job(ctx, mine[i]);
       });
+      if (g_interrupted.load() != 0) {  // the group is not run: its jobs did not run
+        for (size_t i = first; i < last; ++i)
+          if (prepared[i - first]) fail(i, Interrupted());
+        for (size_t i = first; i < last; ++i)
+          if (results[i].ran) finish(i);
+        continue;
+      }
       std::vector<DeviceWork> work;
       for (auto& p : prepared)
         if (p) append_work(p->clips, ctx.settings, &work);
@@ -424,23 +510,35 @@ void run_bake(const BakeArgs& a) {
           }
         }
       }
-      parallel(first, last, [&](size_t i) {
-        try {
-          if (prepared[i - first]) write_job(ctx, mine[i], *prepared[i - first], results[i]);
-        } catch (const std::exception& e) {
-          fail(i, e);
-        }
-        prepared[i - first].reset();
-        finish(i);
-      });
+      // Writing is not interrupted: the group's clips are done.
+      parallel(
+          first, last,
+          [&](size_t i) {
+            try {
+              if (prepared[i - first]) write_job(ctx, mine[i], *prepared[i - first], results[i]);
+            } catch (const std::exception& e) {
+              fail(i, e);
+            }
+            prepared[i - first].reset();
+            if (results[i].ran) finish(i);
+          },
+          /*always=*/true);
     }
   }
   progress.finish();
 
   int succeeded = 0, failed = 0;
-  for (const JobResult& r : results) (r.ok ? succeeded : failed) += 1;
+  std::vector<int> not_run;
+  for (size_t i = 0; i < mine.size(); ++i) {
+    if (!results[i].ran)
+      not_run.push_back(mine[i].index);
+    else
+      (results[i].ok ? succeeded : failed) += 1;
+  }
+  const int signal_number = not_run.empty() ? 0 : g_interrupted.load();
   const double total_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
   std::printf("bake: %d succeeded, %d failed", succeeded, failed);
+  if (!not_run.empty()) std::printf(", %zu not run (interrupted by %s)", not_run.size(), signal_name(signal_number).c_str());
   if (shard.count > 1) std::printf(" (shard %d/%d: %zu of %zu jobs)", shard.index, shard.count, mine.size(), all.size());
   std::printf(", %.0f ms\n", total_ms);
   for (const std::string& n : device_notes) std::printf("note: %s\n", n.c_str());
@@ -458,18 +556,28 @@ void run_bake(const BakeArgs& a) {
       for (const auto& c : r.clips)
         job["clips"].push_back({{"name", c.name}, {"source_clip", c.source_clip}, {"frames", c.frames}, {"output", c.output}});
       job["ok"] = r.ok;
+      job["ran"] = r.ran;
       if (!r.ok) job["error"] = r.error;
       job["ms"] = r.ms;
       j["jobs"].push_back(job);
     }
     j["succeeded"] = succeeded;
     j["failed"] = failed;
+    j["not_run"] = not_run;
+    j["interrupted"] = signal_number != 0 ? nlohmann::json(signal_name(signal_number)) : nlohmann::json(nullptr);
     j["shard"] = {{"index", shard.index}, {"count", shard.count}};
     j["total_jobs"] = all.size();
     j["format"] = a.format;
     j["device"] = device->description();
     j["notes"] = std::vector<std::string>(device_notes.begin(), device_notes.end());
     io::write_file_atomically(a.report, j.dump(2) + "\n").take();
+  }
+  if (signal_number != 0) {
+    std::fprintf(stderr, "chainshift: bake interrupted by %s: job%s %s did not run (%zu of %zu); the outputs of the %d finished job%s are kept%s\n",
+                 signal_name(signal_number).c_str(), not_run.size() == 1 ? "" : "s", index_list(not_run).c_str(),
+                 not_run.size(), mine.size(), succeeded + failed, succeeded + failed == 1 ? "" : "s",
+                 a.report.empty() ? "" : (", and " + a.report + " lists every job").c_str());
+    throw CLI::RuntimeError(128 + signal_number);
   }
   if (failed > 0) throw CLI::RuntimeError(1);
 }

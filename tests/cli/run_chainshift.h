@@ -3,6 +3,7 @@
 #pragma once
 
 #include <fcntl.h>
+#include <signal.h>
 #include <spawn.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -50,33 +51,61 @@ inline std::vector<std::string> lines_of(const std::string& text) {
   return lines;
 }
 
-inline RunResult run_chainshift(const std::vector<std::string>& args) {
+// A chainshift process started by spawn_chainshift, running until wait_chainshift.
+struct Spawned {
+  pid_t pid = -1;  // -1: the spawn failed (error says why)
+  std::string out_path, err_path, error;
+};
+
+// Starts chainshift with `args`, stdout and stderr going to files, SIGINT and SIGTERM at their
+// default actions (a test run from a script's background job inherits them ignored).
+inline Spawned spawn_chainshift(const std::vector<std::string>& args) {
   static int counter = 0;
   const std::filesystem::path dir = std::filesystem::temp_directory_path();
   const std::string stem = "chainshift_run_" + std::to_string(::getpid()) + "_" + std::to_string(counter++);
-  const std::string out_path = (dir / (stem + ".out")).string();
-  const std::string err_path = (dir / (stem + ".err")).string();
+  Spawned s;
+  s.out_path = (dir / (stem + ".out")).string();
+  s.err_path = (dir / (stem + ".err")).string();
 
   posix_spawn_file_actions_t actions;
   posix_spawn_file_actions_init(&actions);
-  posix_spawn_file_actions_addopen(&actions, STDOUT_FILENO, out_path.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-  posix_spawn_file_actions_addopen(&actions, STDERR_FILENO, err_path.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+  posix_spawn_file_actions_addopen(&actions, STDOUT_FILENO, s.out_path.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+  posix_spawn_file_actions_addopen(&actions, STDERR_FILENO, s.err_path.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+  posix_spawnattr_t attributes;
+  posix_spawnattr_init(&attributes);
+  sigset_t defaults;
+  sigemptyset(&defaults);
+  sigaddset(&defaults, SIGINT);
+  sigaddset(&defaults, SIGTERM);
+  posix_spawnattr_setsigdefault(&attributes, &defaults);
+  posix_spawnattr_setflags(&attributes, POSIX_SPAWN_SETSIGDEF);
   std::vector<std::string> argv_strings = {CHAINSHIFT_EXE};
   argv_strings.insert(argv_strings.end(), args.begin(), args.end());
   std::vector<char*> argv;
   for (std::string& a : argv_strings) argv.push_back(a.data());
   argv.push_back(nullptr);
 
-  RunResult r;
   pid_t pid = 0;
-  const int spawn_error = posix_spawn(&pid, CHAINSHIFT_EXE, &actions, nullptr, argv.data(), environ);
+  const int spawn_error = posix_spawn(&pid, CHAINSHIFT_EXE, &actions, &attributes, argv.data(), environ);
   posix_spawn_file_actions_destroy(&actions);
+  posix_spawnattr_destroy(&attributes);
   if (spawn_error != 0) {
-    r.err = "posix_spawn failed: " + std::to_string(spawn_error);
+    s.error = "posix_spawn failed: " + std::to_string(spawn_error);
+    return s;
+  }
+  s.pid = pid;
+  return s;
+}
+
+// Waits for the process to end; its exit status and output.
+inline RunResult wait_chainshift(const Spawned& s) {
+  RunResult r;
+  if (s.pid < 0) {
+    r.err = s.error;
     return r;
   }
   int status = 0;
-  while (waitpid(pid, &status, 0) < 0) {
+  while (waitpid(s.pid, &status, 0) < 0) {
   }
   if (WIFEXITED(status)) {
     r.exited = true;
@@ -84,11 +113,13 @@ inline RunResult run_chainshift(const std::vector<std::string>& args) {
   } else if (WIFSIGNALED(status)) {
     r.signal = WTERMSIG(status);
   }
-  r.out = read_all(out_path);
-  r.err = read_all(err_path);
-  std::filesystem::remove(out_path);
-  std::filesystem::remove(err_path);
+  r.out = read_all(s.out_path);
+  r.err = read_all(s.err_path);
+  std::filesystem::remove(s.out_path);
+  std::filesystem::remove(s.err_path);
   return r;
 }
+
+inline RunResult run_chainshift(const std::vector<std::string>& args) { return wait_chainshift(spawn_chainshift(args)); }
 
 }  // namespace chainshift::testing
