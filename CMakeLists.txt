@@ -35,7 +35,8 @@ find_path(TINYGLTF_INCLUDE_DIR tiny_gltf.h REQUIRED)
 
 add_library(chainshift_warnings INTERFACE)
 # -Wno-restrict: GCC 12 reports false positives inside std::string concatenation (GCC bug 105329).
-target_compile_options(chainshift_warnings INTERFACE -Wall -Wextra -Wpedantic -Wno-restrict $<$<BOOL:${CHAINSHIFT_WERROR}>:-Werror>)
+target_compile_options(chainshift_warnings INTERFACE -Wall -Wextra -Wpedantic $<$<CXX_COMPILER_ID:GNU>:-Wno-restrict>
+  $<$<BOOL:${CHAINSHIFT_WERROR}>:-Werror>)
 if(CHAINSHIFT_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
   add_link_options(-fsanitize=address,undefined)

@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Configures (once) and builds into build/ (or $1), incrementally, printing CMake's own progress.
-# Extra arguments go to cmake's configure step. BUILD_TARGET=NAME builds only that target (and what
-# it needs); by default everything (library, CLI, tests, benchmarks) is built.
+# Extra arguments go to cmake's configure step. BUILD_TARGET="NAME..." builds only those targets (and
+# what they need); by default everything (library, CLI, tests, benchmarks) is built.
 # Compiler output is cached by ccache when it is installed, in CCACHE_DIR (default: a folder
 # outside the clone, /var/cache/chainshift-ccache, or ~/.cache/chainshift-ccache when that one is
 # not writable), so a fresh clone rebuilds from the cache.
@@ -33,8 +33,9 @@ fi
 jobs=$(nproc)
 [ "$jobs" -gt 0 ] || jobs=1
 if [ -n "${BUILD_TARGET:-}" ]; then
-  echo "build: cmake --build $dir --target $BUILD_TARGET -j$jobs"
-  cmake --build "$dir" --target "$BUILD_TARGET" -j"$jobs"
+  read -ra targets <<<"$BUILD_TARGET"
+  echo "build: cmake --build $dir --target ${targets[*]} -j$jobs"
+  cmake --build "$dir" --target "${targets[@]}" -j"$jobs"
 else
   echo "build: cmake --build $dir -j$jobs (everything: library, CLI, tests, benchmarks)"
   cmake --build "$dir" -j"$jobs"

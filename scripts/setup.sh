@@ -1,10 +1,17 @@
 #!/usr/bin/env bash
 # Installs what chainshift needs on Debian 12, only what is missing (fast on a second run).
+# --fuzz: also clang and its runtime libraries (libFuzzer, ASan, UBSan) for tests/fuzz/run.sh.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
 packages=(cmake g++ make libglm-dev libtinygltf-dev nlohmann-json3-dev libcli11-dev googletest libgtest-dev
           libbenchmark-dev libvulkan-dev mesa-vulkan-drivers glslang-tools vulkan-validationlayers time ccache)
+if [ "${1:-}" = "--fuzz" ]; then
+  # libFuzzer and the sanitizer runtimes are in libclang-rt-N-dev, only a recommendation of clang-N
+  # (N: the version Debian's clang depends on, 14 on Debian 12).
+  clang_major=$(apt-cache depends clang 2>/dev/null | sed -n 's/^ *Depends: clang-\([0-9][0-9]*\)$/\1/p' | head -n 1)
+  packages+=(clang "libclang-rt-${clang_major:-14}-dev")
+fi
 missing=()
 for p in "${packages[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")

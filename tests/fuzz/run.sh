@@ -3,6 +3,8 @@
 # seconds (default 20), starting from the seed corpora in tests/fuzz/corpus (left untouched: new
 # inputs go to build-fuzz/corpus/<reader>). A crash, a leak, a sanitizer report or an escaped
 # exception stops that harness, keeps the input in build-fuzz/artifacts/ and makes the script fail.
+# clang and its runtimes are installed when missing (scripts/setup.sh --fuzz); a machine without
+# them fails, it never skips. One line per harness says how many inputs it ran.
 #
 #   bash tests/fuzz/run.sh                 # 20 s per harness
 #   bash tests/fuzz/run.sh 3600            # an hour each
@@ -16,36 +18,49 @@ readers=("$@")
 dir=${FUZZ_BUILD_DIR:-build-fuzz}
 jobs=${JOBS:-1}
 
+bash scripts/setup.sh --fuzz
 if ! command -v clang++ >/dev/null; then
-  echo "fuzz: clang++ not found (apt-get install clang); nothing built" >&2
+  echo "fuzz: clang++ not found after scripts/setup.sh --fuzz; nothing built" >&2
   exit 1
-fi
-if [ ! -f "$dir/CMakeCache.txt" ]; then
-  CC=clang CXX=clang++ cmake -S . -B "$dir" -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCHAINSHIFT_FUZZ=ON -DCHAINSHIFT_SANITIZE=ON \
-    -DCHAINSHIFT_WERROR=OFF -DCHAINSHIFT_BUILD_TESTS=OFF -DCMAKE_CXX_FLAGS=-fsanitize=fuzzer-no-link >/dev/null
 fi
 targets=()
 for r in "${readers[@]}"; do targets+=("fuzz_$r"); done
-cmake --build "$dir" -j"${BUILD_JOBS:-2}" --target "${targets[@]}"
+build_start=$(date +%s)
+CC=clang CXX=clang++ BUILD_TARGET="${targets[*]}" bash scripts/build.sh "$dir" -DCMAKE_BUILD_TYPE=RelWithDebInfo \
+  -DCHAINSHIFT_FUZZ=ON -DCHAINSHIFT_SANITIZE=ON -DCHAINSHIFT_WERROR=OFF -DCHAINSHIFT_BUILD_TESTS=OFF \
+  -DCHAINSHIFT_BUILD_BENCH=OFF -DCMAKE_CXX_FLAGS=-fsanitize=fuzzer-no-link
+echo "fuzz: harnesses built in $(( $(date +%s) - build_start )) s"
 
 dict_of() { case $1 in bvh) echo bvh ;; glb|gltf) echo gltf ;; *) echo json ;; esac; }
-mkdir -p "$dir/artifacts"
+root=$PWD
+out=$(cd "$dir" && pwd)
+mkdir -p "$out/artifacts"
 parallel=()
 [ "$jobs" -gt 1 ] && parallel=(-jobs="$jobs" -workers="$jobs")
 status=0
+summary=()
 for r in "${readers[@]}"; do
-  mkdir -p "$dir/corpus/$r"
+  mkdir -p "$out/corpus/$r" "$out/logs/$r"
   echo "fuzz: $r for ${seconds}s"
+  rm -f "$out/logs/$r"/*.log
   set +e
-  "$dir/tests/fuzz/fuzz_$r" -max_total_time="$seconds" -timeout=10 -rss_limit_mb=2048 -max_len=65536 "${parallel[@]}" \
-    -dict="tests/fuzz/dict/$(dict_of "$r").dict" -artifact_prefix="$dir/artifacts/${r}_" -print_final_stats=1 \
-    "$dir/corpus/$r" "tests/fuzz/corpus/$r" >"$dir/fuzz_$r.log" 2>&1
+  # From logs/<reader>: with -jobs, libFuzzer writes each process's fuzz-N.log into the current folder.
+  (cd "$out/logs/$r" && "$out/tests/fuzz/fuzz_$r" -max_total_time="$seconds" -timeout=10 -rss_limit_mb=2048 -max_len=65536 \
+    "${parallel[@]}" -dict="$root/tests/fuzz/dict/$(dict_of "$r").dict" -artifact_prefix="$out/artifacts/${r}_" \
+    -print_final_stats=1 "$out/corpus/$r" "$root/tests/fuzz/corpus/$r" >"$out/logs/$r/main.log" 2>&1)
   rc=$?
   set -e
-  grep -E "DONE|stat::number_of_executed_units|ERROR|SUMMARY|Test unit written" "$dir/fuzz_$r.log" || true
+  grep -hE "ERROR|SUMMARY|Test unit written" "$out/logs/$r"/*.log || true
+  # One count per fuzzing process: the total is their sum.
+  runs=$(cat "$out/logs/$r"/*.log | sed -n 's/^stat::number_of_executed_units: *//p' | awk '{s += $1} END {print s + 0}')
+  kept=$(find "$out/corpus/$r" -type f | wc -l)
   if [ $rc -ne 0 ]; then
-    echo "fuzz: $r FAILED (exit $rc; see $dir/fuzz_$r.log and $dir/artifacts/)" >&2
+    echo "fuzz: $r FAILED (exit $rc; see $dir/logs/$r/ and $dir/artifacts/)" >&2
+    summary+=("$r: FAILED after $runs executions (exit $rc)")
     status=1
+  else
+    summary+=("$r: $runs executions in $seconds s ($(( runs / (seconds > 0 ? seconds : 1) ))/s), no finding ($kept inputs in $dir/corpus/$r)")
   fi
 done
+for line in "${summary[@]}"; do echo "fuzz: $line"; done
 exit $status
