@@ -1,9 +1,15 @@
 // Hostile input through the command (issue 15): --allow-outside-uris and --limits on every command
-// that reads characters, inspect's output on deep trees, clip names that try to leave the output folder, and
-// byte-identical bake outputs whatever --jobs is. The inputs are made at test time.
+// that reads characters, inspect's output on deep trees, clip names that try to leave the output
+// folder, byte-identical bake outputs whatever --jobs is, and a bake onto a full disk. The inputs
+// are made at test time.
+#include <sys/mount.h>
+#include <unistd.h>
+
 #include <gtest/gtest.h>
 
+#include <cerrno>
 #include <chrono>
+#include <cstring>
 #include <filesystem>
 #include <map>
 #include <set>
@@ -233,6 +239,30 @@ TEST(HostileCli, EveryLimitIsSettableFromTheCommandLine) {
                           "channels=100000,duration_s=86400,total_keys=50000000"),
             std::string::npos)
       << help.out;
+}
+
+TEST(HostileCli, BakeOntoAFullDiskFailsItsJobsAndLeavesNoPartialFile) {
+  TempDir dir;
+  const std::string small = dir.file("small");
+  fs::create_directories(small);
+  if (getuid() != 0 || mount("tmpfs", small.c_str(), "tmpfs", 0, "size=256k") != 0)
+    GTEST_SKIP() << "cannot mount a small tmpfs here (needs root): " << std::strerror(errno);
+  struct Unmount {
+    std::string at;
+    ~Unmount() { umount(at.c_str()); }
+  } unmount{small};
+  // Each output is CesiumMan with its 247 kB buffer and 205 kB image: over the 256 kB disk.
+  const std::string report = dir.file("report.json");
+  const RunResult r = run_chainshift({"bake", "--source", data_path("cesiumman_walk.bvh"), data_path("fox_run.bvh"), "--target",
+                                      data_path("cesiumman/CesiumMan.gltf"), "--out", small, "--jobs", "1", "--device", "cpu",
+                                      "--json", report});
+  EXPECT_TRUE(r.failed_cleanly()) << r.describe();
+  EXPECT_NE(r.err.find("chainshift: job 0 failed: " + small + "/cesiumman_walk__CesiumMan.glb"), std::string::npos) << r.describe();
+  EXPECT_NE(r.err.find("chainshift: job 1 failed: " + small + "/fox_run__CesiumMan.glb"), std::string::npos) << r.describe();
+  EXPECT_TRUE(fs::is_empty(small)) << "a partial or temporary file is left";
+  const json j = json::parse(read_all(report));
+  EXPECT_EQ(j["failed"], 2) << j.dump(2);
+  for (const json& job : j["jobs"]) EXPECT_TRUE(job["output"].is_null()) << job.dump();
 }
 
 }  // namespace
