@@ -2,10 +2,13 @@
 // chainshift library needed (the CLI tests use it too).
 #pragma once
 
+#include <sys/mount.h>
 #include <unistd.h>
 
 #include <gtest/gtest.h>
 
+#include <cerrno>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <iterator>
@@ -42,5 +45,32 @@ inline void write_all(const std::filesystem::path& path, const std::string& byte
   std::ofstream out(path, std::ios::binary | std::ios::trunc);
   out.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
 }
+
+// A small tmpfs mounted on `folder` (created) while the object lives, for disk-full tests. Mounting
+// needs root: where it fails, mounted() is false and why() says so (the test skips, which CI=true
+// turns into a failure).
+class SmallDisk {
+ public:
+  SmallDisk(const std::filesystem::path& folder, const std::string& size) : folder_(folder.string()) {
+    std::filesystem::create_directories(folder);
+    if (::getuid() != 0)
+      why_ = "not root";
+    else if (::mount("tmpfs", folder_.c_str(), "tmpfs", 0, ("size=" + size).c_str()) != 0)
+      why_ = std::strerror(errno);
+    else
+      mounted_ = true;
+  }
+  ~SmallDisk() {
+    if (mounted_) ::umount(folder_.c_str());
+  }
+  SmallDisk(const SmallDisk&) = delete;
+  SmallDisk& operator=(const SmallDisk&) = delete;
+  bool mounted() const { return mounted_; }
+  std::string why() const { return "cannot mount a small tmpfs here (needs root): " + why_; }
+
+ private:
+  std::string folder_, why_;
+  bool mounted_ = false;
+};
 
 }  // namespace chainshift::testing

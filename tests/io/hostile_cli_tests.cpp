@@ -2,14 +2,9 @@
 // that reads characters, inspect's output on deep trees, clip names that try to leave the output
 // folder, byte-identical bake outputs whatever --jobs is, and a bake onto a full disk. The inputs
 // are made at test time.
-#include <sys/mount.h>
-#include <unistd.h>
-
 #include <gtest/gtest.h>
 
-#include <cerrno>
 #include <chrono>
-#include <cstring>
 #include <filesystem>
 #include <map>
 #include <set>
@@ -244,13 +239,8 @@ TEST(HostileCli, EveryLimitIsSettableFromTheCommandLine) {
 TEST(HostileCli, BakeOntoAFullDiskFailsItsJobsAndLeavesNoPartialFile) {
   TempDir dir;
   const std::string small = dir.file("small");
-  fs::create_directories(small);
-  if (getuid() != 0 || mount("tmpfs", small.c_str(), "tmpfs", 0, "size=256k") != 0)
-    GTEST_SKIP() << "cannot mount a small tmpfs here (needs root): " << std::strerror(errno);
-  struct Unmount {
-    std::string at;
-    ~Unmount() { umount(at.c_str()); }
-  } unmount{small};
+  const testing::SmallDisk disk(small, "256k");
+  if (!disk.mounted()) GTEST_SKIP() << disk.why();
   // Each output is CesiumMan with its 247 kB buffer and 205 kB image: over the 256 kB disk.
   const std::string report = dir.file("report.json");
   const RunResult r = run_chainshift({"bake", "--source", data_path("cesiumman_walk.bvh"), data_path("fox_run.bvh"), "--target",

@@ -2,7 +2,6 @@
 // work (each refusal timed: the limit and the time it took are printed and bounded), and outputs
 // that cannot escape their folder or be left half-written. Every input is made at test time from
 // the bundled files, in a temporary folder.
-#include <sys/mount.h>
 #include <sys/resource.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -433,14 +432,9 @@ TEST(HostileWriting, AReadOnlyFolderGetsNoPartialFile) {
 
 TEST(HostileWriting, AFullDiskGetsNoPartialFile) {
   TempDir dir;
-  fs::create_directories(dir.path / "small");
   const std::string small = (dir.path / "small").string();
-  if (getuid() != 0 || mount("tmpfs", small.c_str(), "tmpfs", 0, "size=128k") != 0)
-    GTEST_SKIP() << "cannot mount a small tmpfs here (needs root): " << std::strerror(errno);
-  struct Unmount {
-    std::string at;
-    ~Unmount() { umount(at.c_str()); }
-  } unmount{small};
+  const testing::SmallDisk disk(small, "128k");
+  if (!disk.mounted()) GTEST_SKIP() << disk.why();
   const Character robot = io::read_gltf(data_path("RobotExpressive.glb")).take();  // 464 KB written
   const Character man = io::read_gltf(data_path("cesiumman/CesiumMan.gltf")).take();
   for (const std::string name : {"/robot.glb", "/robot.gltf"}) {
