@@ -3,6 +3,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <memory>
 #include <random>
 #include <system_error>
 #include <vector>
@@ -54,12 +55,15 @@ std::string read_file_limited(const std::string& path, uint64_t max_bytes) {
 void read_file_blocks(const std::string& path, uint64_t max_bytes, const std::function<void(const char*, size_t)>& on_block) {
   std::ifstream in;
   const uintmax_t size = open_limited(path, max_bytes, in);
-  std::vector<char> block(size_t{1} << 20);
+  // No larger than the file and not zero-filled: a small file (most .gltf) costs no 1 MiB memset,
+  // which was a third of the .gltf fuzz harness's time.
+  const size_t block_size = static_cast<size_t>(std::clamp<uintmax_t>(size, 1, uintmax_t{1} << 20));
+  const std::unique_ptr<char[]> block(new char[block_size]);
   for (uintmax_t done = 0; done < size && in;) {
-    in.read(block.data(), static_cast<std::streamsize>(std::min<uintmax_t>(block.size(), size - done)));
+    in.read(block.get(), static_cast<std::streamsize>(std::min<uintmax_t>(block_size, size - done)));
     const size_t n = static_cast<size_t>(in.gcount());
     if (n == 0) break;
-    on_block(block.data(), n);
+    on_block(block.get(), n);
     done += n;
   }
   if (in.bad()) throw Error(path + ": read error");

@@ -1,5 +1,6 @@
 // Shared by the libFuzzer harnesses: the readers take file paths, so each input is written to one
-// file per process (in a private temporary folder, reused) and read from there.
+// file per process (in a private temporary folder, reused; in /dev/shm when there is one, where
+// rewriting it costs no disk filesystem's truncate) and read from there.
 #pragma once
 
 #include <unistd.h>
@@ -15,7 +16,10 @@ namespace chainshift::fuzz {
 
 inline const std::filesystem::path& work_folder() {
   static const std::filesystem::path folder = [] {
-    std::filesystem::path p = std::filesystem::temp_directory_path() / ("chainshift_fuzz_" + std::to_string(::getpid()));
+    std::error_code ec;
+    const std::filesystem::path base =
+        std::filesystem::is_directory("/dev/shm", ec) ? std::filesystem::path("/dev/shm") : std::filesystem::temp_directory_path();
+    std::filesystem::path p = base / ("chainshift_fuzz_" + std::to_string(::getpid()));
     std::filesystem::create_directories(p);
     std::atexit([] {
       std::error_code ec;
