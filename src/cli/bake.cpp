@@ -604,7 +604,8 @@ void register_bake(CLI::App& app) {
                   "k % N (k counts from 0, as in the progress lines and the report)");
   sub->add_option("--json", a->report,
                   "Write a JSON report here (atomically): {jobs:[{index, source, target, output, clips:[{name, "
-                  "source_clip, frames, output}], ok, error, ms}], succeeded, failed, shard:{index, count}}");
+                  "source_clip, frames, output}], ok, ran, error, ms}], succeeded, failed, not_run:[index...], interrupted "
+                  "(null, SIGINT or SIGTERM), shard:{index, count}}");
   sub->add_option("--settings", a->settings, "Settings JSON (as for retarget)");
   sub->add_option("--fps", a->fps, "Output rate (overrides the settings; 0: the source clip's own frame times)")
       ->check(number_at_least(0.0, false));
