@@ -1,6 +1,8 @@
 // Shared by the libFuzzer harnesses: the readers take file paths, so each input is written to one
-// file per process (in a private temporary folder, reused; in /dev/shm when there is one, where
-// rewriting it costs no disk filesystem's truncate) and read from there.
+// file per process and read from there: in a private folder (reused) under $CHAINSHIFT_FUZZ_WORK
+// (tests/fuzz/run.sh makes one in /dev/shm, where rewriting the file costs no disk filesystem's
+// truncate, and removes it: libFuzzer ends its processes without running atexit handlers) or, when
+// that is not set, under the system's temporary folder, removed at a normal exit.
 #pragma once
 
 #include <unistd.h>
@@ -16,9 +18,8 @@ namespace chainshift::fuzz {
 
 inline const std::filesystem::path& work_folder() {
   static const std::filesystem::path folder = [] {
-    std::error_code ec;
-    const std::filesystem::path base =
-        std::filesystem::is_directory("/dev/shm", ec) ? std::filesystem::path("/dev/shm") : std::filesystem::temp_directory_path();
+    const char* work = std::getenv("CHAINSHIFT_FUZZ_WORK");
+    const std::filesystem::path base = work && *work ? std::filesystem::path(work) : std::filesystem::temp_directory_path();
     std::filesystem::path p = base / ("chainshift_fuzz_" + std::to_string(::getpid()));
     std::filesystem::create_directories(p);
     std::atexit([] {

@@ -37,6 +37,10 @@ out=$(cd "$dir" && pwd)
 mkdir -p "$out/artifacts"
 parallel=()
 [ "$jobs" -gt 1 ] && parallel=(-jobs="$jobs" -workers="$jobs")
+# The harnesses' input files: in memory when /dev/shm exists, removed at the end.
+CHAINSHIFT_FUZZ_WORK=$(mktemp -d /dev/shm/chainshift_fuzz.XXXXXX 2>/dev/null || mktemp -d)
+export CHAINSHIFT_FUZZ_WORK
+trap 'rm -rf "$CHAINSHIFT_FUZZ_WORK"' EXIT
 status=0
 summary=()
 for r in "${readers[@]}"; do
