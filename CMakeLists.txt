@@ -65,7 +65,8 @@ if(CHAINSHIFT_SANITIZE)
 endif()
 add_library(chainshift_warnings INTERFACE)
 # -Wno-restrict: GCC 12 reports false positives inside std::string concatenation (GCC bug 105329).
-target_compile_options(chainshift_warnings INTERFACE -Wall -Wextra -Wpedantic -Wno-restrict $<$<BOOL:${CHAINSHIFT_WERROR}>:-Werror>)
+target_compile_options(chainshift_warnings INTERFACE -Wall -Wextra -Wpedantic $<$<CXX_COMPILER_ID:GNU>:-Wno-restrict>
+  $<$<BOOL:${CHAINSHIFT_WERROR}>:-Werror>)
 target_link_libraries(chainshift_warnings INTERFACE chainshift_sanitize)
 
 # Core: data model, sampling, FK, chains, matching, retargeting. No file formats, no Vulkan.
