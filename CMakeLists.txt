@@ -32,6 +32,7 @@ find_package(nlohmann_json REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(GTest REQUIRED)
 find_path(TINYGLTF_INCLUDE_DIR tiny_gltf.h REQUIRED)
+find_package(assimp REQUIRED)  # FBX reading (Debian: libassimp-dev)
 
 add_library(chainshift_warnings INTERFACE)
 # -Wno-restrict: GCC 12 reports false positives inside std::string concatenation (GCC bug 105329).
@@ -47,14 +48,14 @@ add_library(chainshift_core ${CORE_SOURCES})
 target_include_directories(chainshift_core PUBLIC include)
 target_link_libraries(chainshift_core PUBLIC glm::glm PRIVATE chainshift_warnings)
 
-# IO: glTF (tinygltf) and BVH.
+# IO: glTF (tinygltf), BVH, FBX (assimp).
 file(GLOB IO_SOURCES CONFIGURE_DEPENDS src/io/*.cpp)
 add_library(chainshift_io ${IO_SOURCES})
 target_include_directories(chainshift_io SYSTEM PRIVATE ${TINYGLTF_INCLUDE_DIR})
 target_include_directories(chainshift_io PRIVATE src/io)
 # Images are kept as raw bytes (never decoded or re-encoded), so no stb_image.
 target_compile_definitions(chainshift_io PRIVATE TINYGLTF_NO_STB_IMAGE TINYGLTF_NO_STB_IMAGE_WRITE)
-target_link_libraries(chainshift_io PUBLIC chainshift_core PRIVATE nlohmann_json::nlohmann_json chainshift_warnings)
+target_link_libraries(chainshift_io PUBLIC chainshift_core PRIVATE nlohmann_json::nlohmann_json assimp::assimp chainshift_warnings)
 
 # Command line.
 file(GLOB CLI_SOURCES CONFIGURE_DEPENDS src/cli/*.cpp)

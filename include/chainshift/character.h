@@ -10,7 +10,7 @@
 
 namespace chainshift {
 
-enum class FileFormat { kGltf, kBvh };
+enum class FileFormat { kGltf, kBvh, kFbx };
 
 struct Character {
   std::string path;  // the file it was read from

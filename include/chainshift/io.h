@@ -1,4 +1,4 @@
-// Reading and writing characters and clips: glTF 2.0 (.gltf, .glb) and BVH.
+// Reading and writing characters and clips: glTF 2.0 (.gltf, .glb), BVH and FBX (read only).
 //
 // Every reader rejects bad input (truncated files, wrong counts, out-of-range indices, NaN/Inf,
 // cycles, missing buffers, duplicate joint names) with an Error whose message starts with the file
@@ -7,8 +7,11 @@
 #pragma once
 
 #include <cstdint>
+#include <functional>
+#include <optional>
 #include <span>
 #include <string>
+#include <string_view>
 #include <variant>
 
 #include "chainshift/character.h"
@@ -28,15 +31,15 @@ inline Status ok_status() { return Status(std::monostate{}); }
 // decoding it, a declared count before allocating for it); exceeding one is an Error naming the
 // file and the limit ("LoadLimits::max_joints"). The defaults are far above any real asset.
 struct LoadLimits {
-  uint64_t max_file_bytes = uint64_t{1} << 30;      // the file itself (.gltf, .glb, .bvh, JSON): 1 GiB
+  uint64_t max_file_bytes = uint64_t{1} << 30;      // the file itself (.gltf, .glb, .bvh, .fbx, JSON) or the bytes given: 1 GiB
   uint64_t max_buffer_bytes = uint64_t{1} << 30;    // one buffer or image: a file, a BIN chunk, a declared byteLength
   uint64_t max_data_uri_bytes = uint64_t{256} << 20;  // one data: URI's text (base64), before decoding, and any JSON string: 256 MiB
-  size_t max_joints = 65536;         // BVH joints + End Sites; glTF nodes
+  size_t max_joints = 65536;         // BVH joints + End Sites; glTF nodes; FBX nodes (after assimp's parse)
   size_t max_depth = 1000;           // joint / node hierarchy depth (the root is depth 0)
-  size_t max_frames = 2'000'000;     // frames of a BVH clip, keys of one glTF sampler (4.6 h at 120 fps)
-  size_t max_channels = 100'000;     // channels of one clip (BVH: CHANNELS entries; glTF: animation channels)
+  size_t max_frames = 2'000'000;     // frames of a BVH clip, keys of one glTF sampler or FBX curve (4.6 h at 120 fps)
+  size_t max_channels = 100'000;     // channels of one clip (BVH: CHANNELS entries; glTF: animation channels; FBX: animated nodes of a take)
   double max_duration_s = 86'400.0;  // one clip's length in seconds (a day)
-  size_t max_total_keys = 50'000'000;  // glTF: keys over every channel of every animation (accessors may share bytes)
+  size_t max_total_keys = 50'000'000;  // glTF, FBX: keys over every channel of every animation (accessors may share bytes)
 };
 
 struct LoadOptions {
@@ -52,8 +55,65 @@ struct LoadOptions {
 // --allow-outside-uris before reading anything; change it only while no reader runs.
 LoadOptions& default_load_options();
 
-// By extension: .gltf / .glb -> read_gltf, .bvh -> read_bvh.
+// By extension (any case): .gltf / .glb -> read_gltf, .bvh -> read_bvh, .fbx -> read_fbx.
 Result<Character> load_character(const std::string& path, const LoadOptions& options = default_load_options());
+
+// ---- Loading from memory ----
+
+enum class FileKind { kGltf, kGlb, kBvh, kFbx };
+
+// The kind a file name's extension stands for (.gltf, .glb, .bvh, .fbx, any case); empty otherwise.
+std::optional<FileKind> file_kind_from_name(const std::string& name);
+
+// Gives the bytes of a .gltf's external buffer or image: called with the URI as the document writes
+// it, percent-decoded ("textures/skin.png"), once per URI. An Error (or an exception) fails the
+// read with "<name>: ... '<uri>' cannot be resolved: <its message>".
+using UriResolver = std::function<Result<std::string>(const std::string& uri)>;
+
+// Reads a character from bytes in memory, with the same checks, limits and messages as the path
+// version (LoadLimits::max_file_bytes bounds bytes.size()); `name` stands for the file in messages
+// and in Character::path, and no file is opened. kGltf: external URIs go to `resolver`; without
+// one, a URI other than data: is an Error naming it (absolute URIs and schemes stay errors either
+// way). kGlb: a binary glTF (its BIN chunk, data: URIs and, through `resolver`, external ones).
+// A Character read from memory writes back like one read from a file (write_gltf).
+Result<Character> load_character(std::string_view bytes, FileKind kind, const std::string& name,
+                                 const LoadOptions& options = default_load_options(), const UriResolver& resolver = {});
+
+// ---- A skeleton from a host engine's arrays ----
+
+// One joint per entry; the spans are indexed alike. `parents[j]` is the index of j's parent in
+// these arrays, -1 for the one root; any order (a parent after its child is reordered, see
+// SkeletonFromArrays::joint_of_input). The rest pose is either `rest_local` (T, R, S per joint) or
+// `rest_local_matrices` (affine, no shear), in the parent's space; the root's in the space of
+// `ancestor_world`. Optional: `inverse_bind` (world-space inverse bind matrices, when the bind pose
+// differs from the rest pose; the rest pose is then derived from them, as the file readers do, and
+// the given one kept as the node pose) and `deforms` (1 for joints that carry vertices; empty: all).
+// Units are the host's (the engine measures in heights of the character, metres when asked).
+struct SkeletonArrays {
+  std::span<const std::string> names;
+  std::span<const int> parents;
+  std::span<const Transform> rest_local;
+  std::span<const glm::mat4> rest_local_matrices;
+  std::span<const glm::mat4> inverse_bind;
+  std::span<const std::uint8_t> deforms;
+  glm::mat4 ancestor_world{1.0f};
+  // Off: a parent listed after its child is an Error instead of a reordering.
+  bool allow_reorder = true;
+};
+
+struct SkeletonFromArrays {
+  Skeleton skeleton;
+  // The skeleton's joint for each input index (identity when the input was parent-before-child),
+  // so a host can scatter chainshift's poses back into its own order.
+  std::vector<int> joint_of_input;
+};
+
+// Validates and builds. Errors (Result, never an exception), naming the joint by index and name:
+// mismatched span sizes, no rest pose or both, an empty or duplicate name, a parent index out of
+// range or equal to the joint, a parent cycle, no root or several roots, a parent after its child
+// with allow_reorder off, non-finite values, a zero quaternion, a matrix that is not affine or is
+// singular. `what` names the source in messages ("host skeleton").
+Result<SkeletonFromArrays> skeleton_from_arrays(const SkeletonArrays& arrays, const std::string& what = "host skeleton");
 std::string file_name_component(const std::string& name);
 
 // glTF 2.0. Picks the skin whose joints drive the most animation channels (ties: the most joints,
@@ -62,6 +122,20 @@ std::string file_name_component(const std::string& name);
 // Every animation becomes a Clip (channels on joint and ancestor nodes; other channels and morph
 // weights stay in the asset for export).
 Result<Character> read_gltf(const std::string& path, const LoadOptions& options = default_load_options());
+
+// FBX 7.x, binary or ASCII, through assimp (pivots, pre/post-rotations and offsets folded into the
+// nodes as assimp exposes them). The skeleton is the skinned bones (every mesh's clusters; in a
+// file without skin, the animated nodes) plus the nodes between them and their common ancestor,
+// plus the mesh-less nodes below them (end bones: leaves without a cluster named "...end" are
+// flagged end_site); nodes above are Skeleton::ancestors. Rest means bind: a bone's bind pose is its
+// cluster's TransformLink (assimp's offset matrix, read in the mesh node's space); node_local is the
+// node pose. Units and axes from GlobalSettings (UnitScaleFactor, Up/Front/CoordAxis and signs) are
+// converted by a change of basis to metres, +Y up, +Z front, so every transform, key and position
+// comes out in the engine's convention. Every take (AnimStack) with a key on the skeleton becomes a
+// Clip named as in the file ("mixamo.com", "Armature|Walk"), LINEAR, times in seconds. Names are
+// kept as written ("mixamorig:Hips"). A target read from FBX is written as a skeleton-only glTF
+// (its meshes are not carried over).
+Result<Character> read_fbx(const std::string& path, const LoadOptions& options = default_load_options());
 
 // BVH: ROOT / JOINT / End Site, OFFSET, CHANNELS (3 or 6, any order), MOTION. End Sites become leaf
 // joints flagged end_site. Position channels replace the OFFSET; rotations compose in the listed
@@ -72,7 +146,8 @@ Result<Character> read_bvh(const std::string& path, const LoadOptions& options =
 // Writes `target` back with every original element of its asset (meshes, materials, images,
 // skins, other animations) plus `new_clips` as new animations (LINEAR samplers, times in seconds).
 // Output kind by extension: .glb (one binary file) or .gltf (JSON + a .bin named after it, images
-// copied beside it). A target read from BVH is written as a skeleton-only glTF.
+// copied beside it). A target read from BVH or FBX is written as a skeleton-only glTF (one node per
+// joint under its ancestor nodes, with the new animations; no mesh).
 Status write_gltf(const Character& target, std::span<const Clip> new_clips, const std::string& out_path);
 
 struct BvhWriteOptions {

@@ -49,10 +49,10 @@ struct BakeArgs {
 
 bool has_character_extension(const fs::path& p) {
   const std::string ext = lower(p.extension().string());
-  return ext == ".bvh" || ext == ".glb" || ext == ".gltf";
+  return ext == ".bvh" || ext == ".glb" || ext == ".gltf" || ext == ".fbx";
 }
 
-// Files as given; a folder stands for its .bvh/.glb/.gltf files (sorted by name, not recursive).
+// Files as given; a folder stands for its .bvh/.glb/.gltf/.fbx files (sorted by name, not recursive).
 std::vector<std::string> expand(const std::vector<std::string>& inputs, const std::string& what) {
   std::vector<std::string> files;
   for (const std::string& input : inputs) {
@@ -62,7 +62,7 @@ std::vector<std::string> expand(const std::vector<std::string>& inputs, const st
       for (const auto& entry : fs::directory_iterator(input, ec))
         if (!entry.is_directory() && has_character_extension(entry.path())) found.push_back(entry.path().string());
       if (ec) throw Error(input + ": cannot list the folder: " + ec.message());
-      if (found.empty()) throw Error(input + ": folder holds no .bvh, .glb or .gltf file");
+      if (found.empty()) throw Error(input + ": folder holds no .bvh, .glb, .gltf or .fbx file");
       std::sort(found.begin(), found.end());
       files.insert(files.end(), found.begin(), found.end());
     } else if (fs::exists(input, ec)) {
@@ -485,7 +485,7 @@ void register_bake(CLI::App& app) {
       "DIR/<source stem>__<target stem>__<clip>.bvh. A failing job is reported and the others go on; the exit "
       "code is 0 only when every job succeeded.");
   add_input_options(sub);
-  sub->add_option("--source", a->sources, "Source files or folders (a folder: its .bvh/.glb/.gltf files, sorted, not recursive)")
+  sub->add_option("--source", a->sources, "Source files or folders (a folder: its .bvh/.glb/.gltf/.fbx files, sorted, not recursive)")
       ->required();
   sub->add_option("--target", a->targets, "Target files or folders")->required();
   sub->add_option("--out", a->out_dir, "Output folder (created if missing)")->required();

@@ -36,7 +36,9 @@ void run_inspect(const InspectOptions& o) {
     for (const Clip& c : ch.clips) clips.push_back(&c);
   }
   const float height = rest_height(s);
-  const std::string units = ch.format == FileFormat::kGltf ? "metres" : "file units (BVH states none)";
+  const std::string units = ch.format == FileFormat::kGltf  ? "metres"
+                            : ch.format == FileFormat::kFbx ? "metres (converted from the FBX file's units)"
+                                                            : "file units (BVH states none)";
   int end_sites = 0;
   for (auto e : s.end_site) end_sites += e;
   const Armature arm = build_armature(ch);
@@ -50,7 +52,7 @@ void run_inspect(const InspectOptions& o) {
   if (o.json) {
     nlohmann::json j;
     j["file"] = o.file;
-    j["format"] = ch.format == FileFormat::kGltf ? "gltf" : "bvh";
+    j["format"] = ch.format == FileFormat::kGltf ? "gltf" : ch.format == FileFormat::kFbx ? "fbx" : "bvh";
     j["joints"] = nlohmann::json::array();
     for (int i = 0; i < s.joint_count(); ++i)
       j["joints"].push_back({{"name", s.names[i]},
@@ -91,7 +93,7 @@ void run_inspect(const InspectOptions& o) {
     return;
   }
 
-  std::printf("%s (%s)\n", o.file.c_str(), ch.format == FileFormat::kGltf ? "glTF" : "BVH");
+  std::printf("%s (%s)\n", o.file.c_str(), ch.format == FileFormat::kGltf ? "glTF" : ch.format == FileFormat::kFbx ? "FBX" : "BVH");
   std::printf("joints: %d (+%d End Sites), root '%s', up +Y, units %s, height %.4g\n", s.joint_count() - end_sites,
               end_sites, s.names[0].c_str(), units.c_str(), height);
   if (!s.ancestors.empty()) {

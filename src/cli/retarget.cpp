@@ -204,8 +204,8 @@ void register_retarget(CLI::App& app) {
   auto a = std::make_shared<RetargetArgs>();
   CLI::App* sub = app.add_subcommand("retarget", "Retarget the source's clips onto the target and write the result");
   add_input_options(sub);
-  sub->add_option("source", a->source, "Source character or clip file (.bvh, .glb, .gltf)")->required();
-  sub->add_option("target", a->target, "Target character file (.glb, .gltf, .bvh)")->required();
+  sub->add_option("source", a->source, "Source character or clip file (.bvh, .glb, .gltf, .fbx)")->required();
+  sub->add_option("target", a->target, "Target character file (.glb, .gltf, .bvh, .fbx)")->required();
   sub->add_option("-o,--output", a->output,
                   "Output file: .glb/.gltf (the target's asset plus one animation per retargeted clip, named after "
                   "the source clip, NAME.1, NAME.2, ... when the target has a clip of that name) or .bvh (the target "

@@ -386,13 +386,7 @@ class BvhParser {
 
     Skeleton s;
     const size_t n = joints_.size();
-    s.names.resize(n);
-    s.parents.resize(n);
-    s.rest_local.resize(n);
-    s.bind_world.resize(n);
-    s.offset.resize(n);
-    s.deforms.resize(n);
-    s.end_site.resize(n);
+    resize_joint_tables(s, n);
     std::vector<glm::dvec3> world(n);
     for (size_t j = 0; j < n; ++j) {
       const ParsedJoint& joint = joints_[j];
@@ -861,29 +855,25 @@ std::string write_bvh_text(const Skeleton& skeleton, const DenseClip& dense, con
 }  // namespace
 
 Result<Character> read_bvh(const std::string& path, const LoadOptions& options) {
-  try {
+  return guarded_result(path, [&]() -> Result<Character> {
     const std::string text = read_file_limited(path, options.limits.max_file_bytes);
     return BvhParser(path, text, options.limits).parse();
-  } catch (const Error& e) {
-    return e;
-  } catch (const std::bad_alloc&) {
-    return Error(path + ": out of memory");
-  } catch (const std::exception& e) {
-    return Error(path + ": " + e.what());
-  }
+  });
+}
+
+Result<Character> read_bvh_bytes(std::string_view bytes, const std::string& name, const LoadOptions& options) {
+  return guarded_result(name, [&]() -> Result<Character> {
+    if (bytes.size() > options.limits.max_file_bytes)
+      fail_limit(name, "the file size in bytes", bytes.size(), options.limits.max_file_bytes, "max_file_bytes");
+    return BvhParser(name, bytes, options.limits).parse();
+  });
 }
 
 Status write_bvh(const Skeleton& skeleton, const DenseClip& dense, const std::string& out_path,
                  const BvhWriteOptions& options) {
-  try {
+  return guarded_result(out_path, [&]() -> Status {
     return write_file_atomically(out_path, write_bvh_text(skeleton, dense, out_path, options));
-  } catch (const Error& e) {
-    return e;
-  } catch (const std::bad_alloc&) {
-    return Error(out_path + ": out of memory");
-  } catch (const std::exception& e) {
-    return Error(out_path + ": " + e.what());
-  }
+  });
 }
 
 }  // namespace chainshift::io

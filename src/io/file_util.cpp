@@ -14,6 +14,30 @@ namespace chainshift::io {
 
 namespace fs = std::filesystem;
 
+int lowest_common_ancestor(const std::vector<std::vector<int>>& paths, size_t from_depth) {
+  int lca = -1;
+  if (paths.empty()) return lca;
+  const std::vector<int>& first = paths[0];
+  for (size_t depth = from_depth; depth < first.size(); ++depth) {
+    const int candidate = first[first.size() - 1 - depth];
+    for (const auto& p : paths)
+      if (p.size() <= depth || p[p.size() - 1 - depth] != candidate) return lca;
+    lca = candidate;
+  }
+  return lca;
+}
+
+void resize_joint_tables(Skeleton& s, size_t n, std::uint8_t deforms) {
+  s.names.resize(n);
+  s.parents.resize(n);
+  s.rest_local.resize(n);
+  s.node_local.resize(n);
+  s.bind_world.resize(n);
+  s.offset.resize(n);
+  s.deforms.assign(n, deforms);
+  s.end_site.assign(n, 0);
+}
+
 LoadOptions& default_load_options() {
   static LoadOptions options;
   return options;

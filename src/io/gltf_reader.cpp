@@ -215,7 +215,7 @@ class JsonChecker : public nlohmann::json_sax<nlohmann::json> {
 // allowed) a relative path that, percent-decoded, with `..` and symlinks resolved, names a file
 // inside the model's folder.
 void check_uri_confined(const std::string& file, const std::string& where, const std::string& uri, const LoadOptions& options,
-                        const std::filesystem::path& folder) {
+                        const std::filesystem::path& folder, const UriResolver* memory_resolver) {
   if (uri.empty()) return;
   const std::string shown = "uri '" + (uri.size() > 200 ? uri.substr(0, 200) + "..." : uri) + "'";
   if (uri.rfind("data:", 0) == 0) {
@@ -230,6 +230,11 @@ void check_uri_confined(const std::string& file, const std::string& where, const
   // files are allowed (it would name a file in the folder, not the one it says).
   if (std::filesystem::path(decoded).is_absolute() || decoded[0] == '\\')
     fail(file, where + ": " + shown + " is an absolute path, outside the model's folder (URIs are relative to it)");
+  if (memory_resolver) {
+    if (!*memory_resolver)
+      fail(file, where + ": " + shown + " names an external file, and a document read from memory has no folder (pass a UriResolver)");
+    return;  // the resolver decides what the URI names
+  }
   if (options.allow_outside_uris) return;
   const std::string allow = " (LoadOptions::allow_outside_uris, --allow-outside-uris, allows it)";
   if (!resolves_inside(folder, folder / decoded))
@@ -240,7 +245,7 @@ void check_uri_confined(const std::string& file, const std::string& where, const
 // bufferView bytes lie outside their buffer (tinygltf hands that range to the image callback
 // unchecked).
 void check_json(const std::string& file, const char* text, size_t size, const LoadOptions& options,
-                const std::filesystem::path& folder) {
+                const std::filesystem::path& folder, const UriResolver* memory_resolver) {
   if (size == 0) fail(file, "JSON: the document is empty");
   const LoadLimits& limits = options.limits;
   JsonChecker checker;
@@ -269,7 +274,7 @@ void check_json(const std::string& file, const char* text, size_t size, const Lo
   const auto check_uri = [&](const nlohmann::json& element, const std::string& where) {
     const auto it = element.find("uri");
     if (it == element.end() || !it->is_string()) return;
-    check_uri_confined(file, where, it->get<std::string>(), options, folder);
+    check_uri_confined(file, where, it->get<std::string>(), options, folder, memory_resolver);
   };
   for (size_t i = 0; i < buffers.size(); ++i)
     if (buffers[i].is_object()) check_uri(buffers[i], "buffer " + str(i));
@@ -306,20 +311,53 @@ struct BesideDocument {
   std::string folder;             // absolute, with a trailing '/', as tinygltf joins it
   std::filesystem::path canonical;  // the folder's canonical path
   const LoadOptions* options;
+  // A document read from memory: the URIs go to the resolver (folder is empty), each once.
+  const UriResolver* resolver = nullptr;
+  std::map<std::string, Result<std::string>> resolved;
 };
+
+const Result<std::string>& resolve(BesideDocument& beside, const std::string& uri) {
+  auto it = beside.resolved.find(uri);
+  if (it == beside.resolved.end()) {
+    Result<std::string> r = Error("no resolver");
+    try {
+      r = (*beside.resolver)(percent_decode(uri));
+    } catch (const std::exception& e) {
+      r = Error(e.what());
+    }
+    it = beside.resolved.emplace(uri, std::move(r)).first;
+  }
+  return it->second;
+}
 
 bool confined(const std::string& path, const BesideDocument& beside) {
   return path.rfind(beside.folder, 0) == 0 && (beside.options->allow_outside_uris || resolves_inside(beside.canonical, path));
 }
 
 bool exists_beside_document(const std::string& path, void* user) {
+  if (static_cast<const BesideDocument*>(user)->resolver) return true;  // read_beside_document reports what fails
   return confined(path, *static_cast<const BesideDocument*>(user)) && tinygltf::FileExists(path, nullptr);
 }
 
 std::string expand_nothing(const std::string& path, void*) { return path; }
 
 bool read_beside_document(std::vector<unsigned char>* out, std::string* err, const std::string& path, void* user) {
-  const auto& beside = *static_cast<const BesideDocument*>(user);
+  auto& beside = *static_cast<BesideDocument*>(user);
+  if (beside.resolver) {
+    const Result<std::string>& r = resolve(beside, path);
+    if (!r.ok()) {
+      if (err) *err += "'" + path + "' cannot be resolved: " + r.error().what() + "\n";
+      return false;
+    }
+    if (r.value().size() > beside.options->limits.max_buffer_bytes) {
+      if (err)
+        *err += "'" + path + "' has " + std::to_string(r.value().size()) + " bytes, over the limit of " +
+                std::to_string(beside.options->limits.max_buffer_bytes) + " (LoadLimits::max_buffer_bytes)\n";
+      return false;
+    }
+    out->assign(r.value().begin(), r.value().end());
+    return true;
+  }
   if (!confined(path, beside)) {
     if (err) *err += "'" + path + "' lies outside the model's folder\n";
     return false;
@@ -635,35 +673,13 @@ bool keep_image_bytes(tinygltf::Image* image, int index, std::string* err, std::
   return true;
 }
 
-Result<Character> read_gltf(const std::string& path, const LoadOptions& options) {
+namespace {
+
+// The document once its bytes are checked: tinygltf, then the skeleton, bind pose and clips.
+Result<Character> read_document(const std::string& path, const std::string& bytes, bool binary, BesideDocument& beside,
+                                const LoadOptions& options) {
   try {
     const LoadLimits& limits = options.limits;
-    std::error_code ec;
-    if (!std::filesystem::exists(path, ec)) return Error(path + ": no such file");
-    if (!std::filesystem::is_regular_file(path, ec)) return Error(path + ": not a regular file");
-    const uint64_t size = std::filesystem::file_size(path, ec);
-    if (ec) return Error(path + ": cannot read the file size: " + ec.message());
-    std::string ext = std::filesystem::path(path).extension().string();
-    std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
-    // A GLB is recognised by its magic too, whatever the file is called. Its header and chunk
-    // headers are checked against the file's size before the body is read.
-    const bool binary = ext == ".glb" || read_file_range(path, 0, 4) == "glTF";
-    if (binary) check_glb(path, size, limits, [&](uint64_t at, size_t n) { return read_file_range(path, at, n); });
-    if (size > std::numeric_limits<uint32_t>::max()) return Error(path + ": larger than 4 GiB, which glTF does not allow");
-    StringLengthScan scan(path, limits.max_data_uri_bytes);
-    // A .gltf is scanned before it is read (block by block, nothing kept); a .glb's JSON chunk once read.
-    if (!binary) read_file_blocks(path, limits.max_file_bytes, [&](const char* p, size_t n) { scan.feed(p, n); });
-    const std::string bytes = read_file_limited(path, limits.max_file_bytes);
-    std::pair<size_t, size_t> json{0, bytes.size()};
-    if (binary) {
-      json = check_glb(path, bytes.size(), limits, [&](uint64_t at, size_t n) { return bytes.substr(at, n); });
-      scan.feed(bytes.data() + json.first, json.second);
-    }
-    BesideDocument beside{std::filesystem::absolute(path).parent_path().string(), {}, &options};
-    beside.canonical = canonical_folder(beside.folder);
-    if (beside.folder.empty() || beside.folder.back() != '/') beside.folder += '/';
-    check_json(path, bytes.data() + json.first, json.second, options, beside.canonical);
-
     auto asset = std::make_shared<GltfAsset>();
     tinygltf::Model& m = asset->model;
     tinygltf::TinyGLTF loader;
@@ -703,19 +719,7 @@ Result<Character> read_gltf(const std::string& path, const LoadOptions& options)
     // common ancestor, so several root joints or a non-joint node between joints still form one tree.
     std::vector<std::vector<int>> paths;
     for (int j : skin.joints) paths.push_back(path_to_root(g, j));
-    int lca = -1;
-    {
-      // Walk from the root end of the first path; keep nodes shared by every path.
-      const std::vector<int>& first = paths[0];
-      for (size_t depth = 0; depth < first.size(); ++depth) {
-        const int candidate = first[first.size() - 1 - depth];
-        bool shared = true;
-        for (const auto& p : paths)
-          if (p.size() <= depth || p[p.size() - 1 - depth] != candidate) shared = false;
-        if (!shared) break;
-        lca = candidate;
-      }
-    }
+    const int lca = lowest_common_ancestor(paths);
     if (lca < 0) return Error(path + ": skin " + std::to_string(skin_index) + ": its joints lie in separate scene trees");
     std::set<int> members;
     for (const auto& p : paths)
@@ -919,12 +923,66 @@ Result<Character> read_gltf(const std::string& path, const LoadOptions& options)
   }
 }
 
-Result<Character> load_character(const std::string& path, const LoadOptions& options) {
-  std::string ext = std::filesystem::path(path).extension().string();
-  std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
-  if (ext == ".gltf" || ext == ".glb") return read_gltf(path, options);
-  if (ext == ".bvh") return read_bvh(path, options);
-  return Error(path + ": unknown file type '" + ext + "' (expected .gltf, .glb or .bvh)");
+}  // namespace
+
+Result<Character> read_gltf(const std::string& path, const LoadOptions& options) {
+  try {
+    const LoadLimits& limits = options.limits;
+    std::error_code ec;
+    if (!std::filesystem::exists(path, ec)) return Error(path + ": no such file");
+    if (!std::filesystem::is_regular_file(path, ec)) return Error(path + ": not a regular file");
+    const uint64_t size = std::filesystem::file_size(path, ec);
+    if (ec) return Error(path + ": cannot read the file size: " + ec.message());
+    std::string ext = std::filesystem::path(path).extension().string();
+    std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+    // A GLB is recognised by its magic too, whatever the file is called. Its header and chunk
+    // headers are checked against the file's size before the body is read.
+    const bool binary = ext == ".glb" || read_file_range(path, 0, 4) == "glTF";
+    if (binary) check_glb(path, size, limits, [&](uint64_t at, size_t n) { return read_file_range(path, at, n); });
+    if (size > std::numeric_limits<uint32_t>::max()) return Error(path + ": larger than 4 GiB, which glTF does not allow");
+    StringLengthScan scan(path, limits.max_data_uri_bytes);
+    // A .gltf is scanned before it is read (block by block, nothing kept); a .glb's JSON chunk once read.
+    if (!binary) read_file_blocks(path, limits.max_file_bytes, [&](const char* p, size_t n) { scan.feed(p, n); });
+    const std::string bytes = read_file_limited(path, limits.max_file_bytes);
+    std::pair<size_t, size_t> json{0, bytes.size()};
+    if (binary) {
+      json = check_glb(path, bytes.size(), limits, [&](uint64_t at, size_t n) { return bytes.substr(at, n); });
+      scan.feed(bytes.data() + json.first, json.second);
+    }
+    BesideDocument beside{std::filesystem::absolute(path).parent_path().string(), {}, &options, nullptr, {}};
+    beside.canonical = canonical_folder(beside.folder);
+    if (beside.folder.empty() || beside.folder.back() != '/') beside.folder += '/';
+    check_json(path, bytes.data() + json.first, json.second, options, beside.canonical, nullptr);
+    return read_document(path, bytes, binary, beside, options);
+
+  } catch (const Error& e) {
+    return e;
+  } catch (const std::exception& e) {
+    return Error(path + ": " + e.what());
+  }
+}
+
+Result<Character> read_gltf_bytes(std::string_view bytes_in, bool binary, const std::string& name, const LoadOptions& options,
+                                  const UriResolver& resolver) {
+  try {
+    const LoadLimits& limits = options.limits;
+    if (bytes_in.size() > limits.max_file_bytes)
+      fail_limit(name, "the file size in bytes", bytes_in.size(), limits.max_file_bytes, "max_file_bytes");
+    if (bytes_in.size() > std::numeric_limits<uint32_t>::max()) return Error(name + ": larger than 4 GiB, which glTF does not allow");
+    const std::string bytes(bytes_in);
+    std::pair<size_t, size_t> json{0, bytes.size()};
+    if (binary) json = check_glb(name, bytes.size(), limits, [&](uint64_t at, size_t n) { return bytes.substr(at, n); });
+    StringLengthScan scan(name, limits.max_data_uri_bytes);
+    scan.feed(bytes.data() + json.first, json.second);
+    BesideDocument beside{"", {}, &options, nullptr, {}};
+    beside.resolver = &resolver;
+    check_json(name, bytes.data() + json.first, json.second, options, beside.canonical, &resolver);
+    return read_document(name, bytes, binary, beside, options);
+  } catch (const Error& e) {
+    return e;
+  } catch (const std::exception& e) {
+    return Error(name + ": " + e.what());
+  }
 }
 
 }  // namespace chainshift::io

@@ -5,10 +5,42 @@
 #include <cstdint>
 #include <filesystem>
 #include <functional>
+#include <new>
 #include <string>
 #include <string_view>
+#include <vector>
+
+#include "chainshift/io.h"
 
 namespace chainshift::io {
+
+// The readers on bytes in memory (`name` stands for the file in messages); load_character
+// dispatches to them.
+Result<Character> read_gltf_bytes(std::string_view bytes, bool binary, const std::string& name, const LoadOptions& options,
+                                  const UriResolver& resolver);
+Result<Character> read_bvh_bytes(std::string_view bytes, const std::string& name, const LoadOptions& options);
+Result<Character> read_fbx_bytes(std::string_view bytes, const std::string& name, const LoadOptions& options);
+
+// Runs a reader's or writer's body and turns whatever it throws into the Result's Error, named after `file`.
+template <class F>
+auto guarded_result(const std::string& file, F&& body) -> decltype(body()) {
+  try {
+    return body();
+  } catch (const Error& e) {
+    return e;
+  } catch (const std::bad_alloc&) {
+    return Error(file + ": out of memory");
+  } catch (const std::exception& e) {
+    return Error(file + ": " + e.what());
+  }
+}
+
+// The lowest node shared by every path (each path from a node up to its root, root last), looked
+// for from `from_depth` below the root (0: the root may be it); -1 when they share none.
+int lowest_common_ancestor(const std::vector<std::vector<int>>& paths, size_t from_depth = 0);
+
+// Sizes every per-joint table of `s` for n joints (deforms and end_site to `deforms` and 0).
+void resize_joint_tables(Skeleton& s, size_t n, std::uint8_t deforms = 0);
 
 // "<file>: <what> is N, over the limit of M (LoadLimits::<name>)".
 [[noreturn]] void fail_limit(const std::string& file, const std::string& what, uint64_t value, uint64_t limit,
