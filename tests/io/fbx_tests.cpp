@@ -72,16 +72,27 @@ TEST_P(FbxGroundTruth, BindPoseAndEveryTakeEqualTheGltfOriginal) {
   for (int j = 0; j < gltf.skeleton.joint_count(); ++j)
     if (fbx.skeleton.find(gltf.skeleton.names[j]) < 0) ADD_FAILURE() << "glTF joint '" << gltf.skeleton.names[j] << "' not in the FBX";
   // The bind pose comes from the skin clusters; a clip file (no mesh, no cluster) has only the node
-  // pose Blender wrote, which is not the glTF's inverse bind matrices.
-  const std::vector<glm::vec3> rest_g = rest_positions(gltf.skeleton), rest_f = rest_positions(fbx.skeleton);
-  float bind_worst = 0.0f;
-  std::string bind_joint;
-  for (auto [g, f] : pairs)
-    if (const float d = glm::length(rest_g[g] - rest_f[f]) / height; d > bind_worst) bind_worst = d, bind_joint = gltf.skeleton.names[g];
-  std::printf("%s: bind pose worst joint distance %.3g of height ('%s')\n", c.fbx.c_str(), bind_worst, bind_joint.c_str());
+  // pose Blender wrote, which is not the glTF's inverse bind matrices. Printed beside the glTF's node
+  // pose, which differs from its bind pose on RobotExpressive and the Wolf.
+  const auto worst_of = [&](const std::vector<glm::vec3>& g_pos, const std::vector<glm::vec3>& f_pos, std::string& joint) {
+    float worst = 0.0f;
+    for (auto [g, f] : pairs)
+      if (const float d = glm::length(g_pos[g] - f_pos[f]) / height; d > worst) worst = d, joint = gltf.skeleton.names[g];
+    return worst;
+  };
+  std::vector<glm::mat4> node_world(gltf.skeleton.joint_count());
+  local_to_world(gltf.skeleton, gltf.skeleton.node_local, gltf.skeleton.ancestor_world, node_world);
+  std::vector<glm::vec3> node_g;
+  for (const glm::mat4& m : node_world) node_g.emplace_back(m[3]);
+  std::string bind_joint, node_joint;
+  const std::vector<glm::vec3> rest_f = rest_positions(fbx.skeleton);
+  const float bind_worst = worst_of(rest_positions(gltf.skeleton), rest_f, bind_joint);
+  const float node_worst = worst_of(node_g, rest_f, node_joint);
+  std::printf("%s: FBX bind pose vs glTF bind pose: worst joint %.3g of height ('%s'); vs glTF node pose: %.3g ('%s')\n",
+              c.fbx.c_str(), bind_worst, bind_joint.c_str(), node_worst, node_joint.c_str());
   // Known, not yet explained (open): Blender's FBX of RobotExpressive (two skins, node pose arms
-  // down, bind pose T) has clusters whose bind pose differs from the glTF's inverse bind matrices
-  // by up to 0.78 of height; its animation still matches joint for joint.
+  // down, bind pose T) has clusters whose bind pose is neither the glTF's bind pose nor its node
+  // pose (0.78 of height at the right hand's fingers); its animation matches joint for joint.
   if (fbx.skeleton.has_meshes && c.fbx != "robot_m.fbx") {
     EXPECT_LE(bind_worst, 1e-4f) << "bind pose";
   }
@@ -122,8 +133,8 @@ TEST_P(FbxGroundTruth, BindPoseAndEveryTakeEqualTheGltfOriginal) {
     std::printf("%s %s: %d keys from %.4f s, %d on glTF keys: worst joint distance %.3g of height ('%s'; between keys %.3g)\n",
                 c.fbx.c_str(), clip.name.c_str(), df.frames, clip.start_time(), on_keys, worst, worst_joint.c_str(), worst_between);
     // Known, not yet explained (open): the Wolf's Gallop differs at its head and ears by up to 0.016
-    // of height (its bind pose agrees to 1e-6); suspected scale keys with inheritance, which
-    // assimp's FBX reader does not model. Held to 0.03 until explained.
+    // of height while its bind pose agrees to 1e-6 (its clip has no scale keys; the glTF's node
+    // pose differs from its bind pose). Held to 0.03 until explained.
     EXPECT_LE(worst, c.fbx == "wolf_cm_z.fbx" ? 0.03f : 1e-4f) << c.fbx << " " << clip.name;
     EXPECT_GE(on_keys, 10) << c.fbx << " " << clip.name;
     EXPECT_LE(worst_between, 1e-2f) << c.fbx << " " << clip.name;
