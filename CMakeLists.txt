@@ -93,6 +93,11 @@ if(CHAINSHIFT_BUILD_TESTS)
     CHAINSHIFT_EXE="$<TARGET_FILE:chainshift>" CHAINSHIFT_README="${CMAKE_CURRENT_SOURCE_DIR}/README.md")
   add_dependencies(cli_tests chainshift)
   gtest_discover_tests(cli_tests DISCOVERY_TIMEOUT 60 NO_PRETTY_VALUES)
+
+  # Blender plays what we write (scripts/blender_pose_check.sh): skipped (exit 2) without blender,
+  # a failure without it under CI=true.
+  add_test(NAME blender_pose_check COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/scripts/blender_pose_check.sh ${CMAKE_BINARY_DIR})
+  set_tests_properties(blender_pose_check PROPERTIES TIMEOUT 300 SKIP_RETURN_CODE 2)
 endif()
 
 # The Vulkan compute backend.

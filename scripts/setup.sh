@@ -4,7 +4,8 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 
 packages=(cmake g++ make libglm-dev libtinygltf-dev nlohmann-json3-dev libcli11-dev googletest libgtest-dev
-          libbenchmark-dev libassimp-dev libvulkan-dev mesa-vulkan-drivers glslang-tools vulkan-validationlayers time ccache)
+          libbenchmark-dev libassimp-dev libvulkan-dev mesa-vulkan-drivers glslang-tools vulkan-validationlayers time ccache
+          blender python3-numpy)  # blender: the FBX test-data script and the Blender pose check (CTest blender_pose_check)
 missing=()
 for p in "${packages[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
