@@ -83,7 +83,11 @@ if(CHAINSHIFT_BUILD_TESTS)
   target_compile_definitions(io_tests PRIVATE CHAINSHIFT_TEST_DATA_DIR="${CHAINSHIFT_TEST_DATA_DIR}"
     CHAINSHIFT_TOOLS_DIR="${CMAKE_CURRENT_SOURCE_DIR}/tests/tools" CHAINSHIFT_EXE="$<TARGET_FILE:chainshift>")
   add_dependencies(io_tests chainshift)  # the hostile-input tests run the command too
-  gtest_discover_tests(io_tests DISCOVERY_TIMEOUT 60 NO_PRETTY_VALUES)
+  set(CHAINSHIFT_IO_TEST_ENV "")
+  if(CHAINSHIFT_SANITIZE)  # assimp's own leaks (tests/io/lsan.supp), for io_tests and the commands it runs
+    set(CHAINSHIFT_IO_TEST_ENV "LSAN_OPTIONS=suppressions=${CMAKE_CURRENT_SOURCE_DIR}/tests/io/lsan.supp:print_suppressions=0")
+  endif()
+  gtest_discover_tests(io_tests DISCOVERY_TIMEOUT 60 NO_PRETTY_VALUES PROPERTIES ENVIRONMENT "${CHAINSHIFT_IO_TEST_ENV}")
 
   file(GLOB CLI_TESTS CONFIGURE_DEPENDS tests/cli/*.cpp)
   add_executable(cli_tests ${CLI_TESTS})
