@@ -54,6 +54,7 @@ endif()
 if(CHAINSHIFT_BUILD_TESTS)
   find_package(GTest REQUIRED)
 endif()
+find_package(assimp REQUIRED)  # FBX reading (Debian: libassimp-dev)
 
 # chainshift's own flags: warnings (errors with CHAINSHIFT_WERROR) and the sanitizers. Linked
 # PRIVATE into chainshift's targets only, and through $<BUILD_INTERFACE:...> into the libraries, so
@@ -79,7 +80,7 @@ target_include_directories(chainshift_core PUBLIC $<BUILD_INTERFACE:${CMAKE_CURR
 target_compile_features(chainshift_core PUBLIC cxx_std_20)
 target_link_libraries(chainshift_core PUBLIC glm::glm PRIVATE Threads::Threads $<BUILD_INTERFACE:chainshift_warnings>)
 
-# IO: glTF (tinygltf) and BVH.
+# IO: glTF (tinygltf), BVH, FBX (assimp).
 file(GLOB IO_SOURCES CONFIGURE_DEPENDS src/io/*.cpp)
 add_library(chainshift_io ${IO_SOURCES})
 add_library(chainshift::io ALIAS chainshift_io)
@@ -88,9 +89,11 @@ target_include_directories(chainshift_io SYSTEM PRIVATE ${TINYGLTF_INCLUDE_DIR})
 target_include_directories(chainshift_io PRIVATE src/io)
 # Images are kept as raw bytes (never decoded or re-encoded), so no stb_image.
 target_compile_definitions(chainshift_io PRIVATE TINYGLTF_NO_STB_IMAGE TINYGLTF_NO_STB_IMAGE_WRITE)
-# nlohmann_json is header-only: a build-tree dependency, not one of the installed package.
+# nlohmann_json is header-only: a build-tree dependency, not one of the installed package. assimp
+# (FBX) is private too, but a static chainshift_io needs it at the host's link: the package config
+# finds it (cmake/chainshift-config.cmake.in).
 target_link_libraries(chainshift_io PUBLIC chainshift_core
-                      PRIVATE $<BUILD_INTERFACE:nlohmann_json::nlohmann_json> $<BUILD_INTERFACE:chainshift_warnings>)
+                      PRIVATE $<BUILD_INTERFACE:nlohmann_json::nlohmann_json> assimp::assimp $<BUILD_INTERFACE:chainshift_warnings>)
 
 # Command line.
 if(CHAINSHIFT_BUILD_CLI)
@@ -120,7 +123,11 @@ if(CHAINSHIFT_BUILD_TESTS)
   target_compile_definitions(io_tests PRIVATE CHAINSHIFT_TEST_DATA_DIR="${CHAINSHIFT_TEST_DATA_DIR}"
     CHAINSHIFT_TOOLS_DIR="${CMAKE_CURRENT_SOURCE_DIR}/tests/tools" CHAINSHIFT_EXE="$<TARGET_FILE:chainshift>")
   add_dependencies(io_tests chainshift)  # the hostile-input tests run the command too
-  gtest_discover_tests(io_tests DISCOVERY_TIMEOUT 60 NO_PRETTY_VALUES)
+  set(CHAINSHIFT_IO_TEST_ENV "")
+  if(CHAINSHIFT_SANITIZE)  # assimp's own leaks (tests/io/lsan.supp), for io_tests and the commands it runs
+    set(CHAINSHIFT_IO_TEST_ENV "LSAN_OPTIONS=suppressions=${CMAKE_CURRENT_SOURCE_DIR}/tests/io/lsan.supp:print_suppressions=0")
+  endif()
+  gtest_discover_tests(io_tests DISCOVERY_TIMEOUT 60 NO_PRETTY_VALUES PROPERTIES ENVIRONMENT "${CHAINSHIFT_IO_TEST_ENV}")
 
   file(GLOB CLI_TESTS CONFIGURE_DEPENDS tests/cli/*.cpp)
   add_executable(cli_tests ${CLI_TESTS})
@@ -130,6 +137,11 @@ if(CHAINSHIFT_BUILD_TESTS)
     CHAINSHIFT_EXE="$<TARGET_FILE:chainshift>" CHAINSHIFT_README="${CMAKE_CURRENT_SOURCE_DIR}/README.md")
   add_dependencies(cli_tests chainshift)
   gtest_discover_tests(cli_tests DISCOVERY_TIMEOUT 60 NO_PRETTY_VALUES)
+
+  # Blender plays what we write (scripts/blender_pose_check.sh): skipped (exit 2) without blender,
+  # a failure without it under CI=true.
+  add_test(NAME blender_pose_check COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/scripts/blender_pose_check.sh ${CMAKE_BINARY_DIR})
+  set_tests_properties(blender_pose_check PROPERTIES TIMEOUT 300 SKIP_RETURN_CODE 2)
 endif()
 
 # The Vulkan compute backend (chainshift_gpu when Vulkan and glslangValidator are found).

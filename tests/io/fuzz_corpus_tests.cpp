@@ -46,7 +46,7 @@ TEST(FuzzCorpus, EveryJsonSeedLoads) {
   // fuzz_mapping reads its bytes as a mapping between two copies of its rig, and as an armature file.
   const Character character = io::read_bvh(seeds("bvh")[0]).take();  // CHAINSHIFT_FUZZ_RIG
   ASSERT_EQ(fs::path(seeds("bvh")[0]).filename(), "cesiumman_walk_3frames.bvh");
-  const Rig rig = make_rig(character);
+  const Rig rig = make_rig(character).take();
   int mappings = 0, armatures = 0;
   for (const std::string& file : seeds("mapping")) {
     Rig source = rig, target = rig;
