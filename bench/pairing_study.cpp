@@ -1,4 +1,4 @@
-// The joint-pairing study (METHOD §4): limb-direction error per bundled pair and per limb segment,
+// The joint-pairing study (docs/method.md §4): limb-direction error per bundled pair and per limb segment,
 // with IK off (imitation only, which is what the pairing decides) and on.
 //   pairing_study DATA_DIR [--json]
 #include <cstdio>

@@ -1,4 +1,4 @@
-// The matching-weights study (METHOD §3): for candidate weight sets, on every real pair and on
+// The matching-weights study (docs/method.md §3): for candidate weight sets, on every real pair and on
 // every ordered pair of bundled humans, how many labelled body chains are matched to their true
 // counterpart, the weakest true pair's score and confidence, how many spurious pairs survive
 // min_score (a labelled chain matched to a wrong chain, or an unlabelled target chain taking a

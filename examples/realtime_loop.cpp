@@ -30,7 +30,7 @@ double microseconds(Clock::time_point a, Clock::time_point b) {
   return std::chrono::duration<double, std::micro>(b - a).count();
 }
 
-// palette[j] = world[j] * offset[j]: the skinning matrix of joint j (METHOD §0, SM_j = G_j * OM_j).
+// palette[j] = world[j] * offset[j]: the skinning matrix of joint j (docs/method.md §0, SM_j = G_j * OM_j).
 void skinning_palette(const chainshift::Skeleton& skeleton, std::span<const chainshift::Transform> local,
                       const glm::mat4& ancestor_world, std::span<glm::mat4> world, std::span<glm::mat4> palette) {
   chainshift::local_to_world(skeleton, local, ancestor_world, world);

@@ -1,4 +1,4 @@
-// The per-frame routine of METHOD §6 (src/core/retarget.cpp, retarget_frame) for one (job, frame)
+// The per-frame routine of docs/method.md §6 (src/core/retarget.cpp, retarget_frame) for one (job, frame)
 // per invocation: source FK, root transfer, imitation with target FK, foot contact, chain-goal
 // scaling, FABRIK with minimal-swing rotation recovery, control joints, target local T/R/S.
 //

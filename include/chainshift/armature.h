@@ -1,4 +1,4 @@
-// Armature setup (METHOD §2): kinematic chains built automatically on any skeleton, control bones,
+// Armature setup (docs/method.md §2): kinematic chains built automatically on any skeleton, control bones,
 // IK-style control joints, and hand edits from an armature file.
 #pragma once
 
@@ -51,7 +51,7 @@ struct ArmatureEdits {
 struct ArmatureOptions {
   // Skip control bones. Only meaningful when the file has meshes (or `reference` is given).
   bool skip_control_bones = true;
-  // Detect IK-style control joints from the character's own clips (METHOD §2).
+  // Detect IK-style control joints from the character's own clips (docs/method.md §2).
   bool detect_control_joints = true;
   // A skinned file of the same rig: joints it lacks, or that are control bones in it, are control
   // bones here (KayKit's animation file carries `handslot` joints its mannequin lacks).

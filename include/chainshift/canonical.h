@@ -1,4 +1,4 @@
-// The canonical character frame (METHOD §1): a rotation, a ground origin and a scale that put a
+// The canonical character frame (docs/method.md §1): a rotation, a ground origin and a scale that put a
 // character at up = +Y, forward = +Z, left = +X, height = 1, whatever its file's axes and units.
 //
 // Heuristics, in order (measured on every file under tests/data: README "Canonical frames"):
@@ -17,7 +17,7 @@
 //   image) that stands higher is the head; pole targets lie ahead of the body. When the votes sum
 //   to less than 0.02, the joints' left/right names break the tie; failing that, the file's +Z.
 //   No world axis takes part otherwise, so the frame turns with the character.
-// - Left and forward snap to a world axis when within 2 degrees of it (METHOD §1 says 15; but a
+// - Left and forward snap to a world axis when within 2 degrees of it (docs/method.md §1 says 15; but a
 //   character turned by less than the snap angle would be snapped back, breaking the invariance
 //   under any turn about up).
 // - Origin: the pelvis projected onto the level of the lowest rest joint. Scale: 1 / height, where

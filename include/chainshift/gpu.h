@@ -1,4 +1,4 @@
-// The Vulkan compute backend (METHOD §6 on the GPU): a device context, own or borrowed, and the
+// The Vulkan compute backend (docs/method.md §6 on the GPU): a device context, own or borrowed, and the
 // batched retargeter that evaluates RetargetPlans on many (plan, clip, frame range) jobs in one
 // submission.
 //

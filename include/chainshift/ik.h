@@ -1,4 +1,4 @@
-// IK solvers on a chain of points (METHOD §5). They move positions only; the retargeter turns the
+// IK solvers on a chain of points (docs/method.md §5). They move positions only; the retargeter turns the
 // result back into rotations with a minimal swing per joint, which keeps each joint's twist.
 //
 // All take the chain as points p[0..n] (p[0] is the fixed chain root, p[n] the end effector) with

@@ -1,4 +1,4 @@
-// Chain matching (METHOD §3): a closeness score between every source and target chain, computed on
+// Chain matching (docs/method.md §3): a closeness score between every source and target chain, computed on
 // rest positions in each character's canonical frame, and the one-to-one assignment (Hungarian
 // algorithm) that maximises the total score.
 #pragma once
@@ -29,12 +29,12 @@ struct MatchWeights {
   float end = 1.0f;
   float dir = 1.0f;
   float median = 1.0f;
-  // Beyond METHOD §3: w / (1 + |L_s - L_t|), the chains' canonical lengths (heights). Without it a
+  // Beyond docs/method.md §3: w / (1 + |L_s - L_t|), the chains' canonical lengths (heights). Without it a
   // finger chain at the wrist outscored a whole arm (cmu_01_01 <-> KayKit's clip file). 0.5 with
   // min_score 2.6: chosen by the weights study over the humans and the quadrupeds (README).
   float length = 0.5f;
   // Off by default: with any weight, renaming the joints can flip near-ties (a thumb onto a palm),
-  // which breaks METHOD §1's invariance. The weights study (bench/weights_study) shows the body chains
+  // which breaks docs/method.md §1's invariance. The weights study (bench/weights_study) shows the body chains
   // of every bundled pair match with geometry alone.
   float name = 0.0f;
   // Pairs below this stay unmatched (the root pair never does). 2.6 with the length term: every

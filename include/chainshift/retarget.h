@@ -1,4 +1,4 @@
-// The retargeter (METHOD §4-§6): settings, the compiled RetargetPlan, and the CPU evaluation.
+// The retargeter (docs/method.md §4-§6): settings, the compiled RetargetPlan, and the CPU evaluation.
 //
 // Flow: (source Rig, target Rig, ChainMapping, RetargetSettings) --compile_plan--> RetargetPlan
 // (flat, immutable); RetargetPlan + source local poses --CpuRetargeter--> target local poses.
@@ -19,20 +19,20 @@
 
 namespace chainshift {
 
-// Where an IK goal is anchored (METHOD §5). kRelative: this frame's target chain root plus the
+// Where an IK goal is anchored (docs/method.md §5). kRelative: this frame's target chain root plus the
 // source's root-to-end offset, scaled; kWorld: the source end's world point carried over by the
 // canonical frames, scaled about the chain root; kFloor: as kRelative horizontally, but the height
 // above the target's floor is the source end's height above the source's floor, scaled like the
 // pelvis, so feet that touch the source's floor touch the target's. kAuto: kRelative (foot contact
 // already grounds the legs; see RootMotionSettings).
 enum class Anchor { kAuto, kRelative, kWorld, kFloor };
-// kAuto: IK on the legs (chains that reach the ground, METHOD §4's leg rule), where foot contacts
+// kAuto: IK on the legs (chains that reach the ground, docs/method.md §4's leg rule), where foot contacts
 // matter and proportions allow it; off elsewhere, where imitation keeps the source's limb directions.
 enum class IkMode { kAuto, kOn, kOff };
 enum class FloorMode { kAuto, kWorld, kClip };
 enum class RestAlignment { kAlign, kNone };
 
-// Per-chain IK and scaling settings (METHOD §5).
+// Per-chain IK and scaling settings (docs/method.md §5).
 struct ChainSettings {
   IkMode ik = IkMode::kAuto;
   Solver solver = Solver::kFabrik;
@@ -52,7 +52,7 @@ struct RootMotionSettings {
   float horizontal_scale = 1.0f;
   float vertical_scale = 1.0f;
   bool in_place = false;  // drop the horizontal displacement
-  // Foot contact (beyond METHOD §4's pelvis rule): after imitation, move the pelvis vertically so the
+  // Foot contact (beyond docs/method.md §4's pelvis rule): after imitation, move the pelvis vertically so the
   // target's lowest foot joint, measured from its own rest height, is as high above its floor as the
   // source's lowest foot joint (from its rest height) is above the source's floor (scaled like the
   // pelvis). Different foot anatomy (CMU's toe joint is the ball
@@ -75,7 +75,7 @@ struct RetargetSettings {
   }
 };
 
-// Joint indexing for one matched chain pair (METHOD §4): target node i takes source node
+// Joint indexing for one matched chain pair (docs/method.md §4): target node i takes source node
 // source_node[i]; nodes are runs of coincident joints, represented by their distal joint.
 struct JointPairing {
   std::vector<std::vector<int>> target_nodes;  // joints per node (virtual end included as its own node)

@@ -37,7 +37,7 @@ struct Skeleton {
   std::vector<std::string> names;
   std::vector<int> parents;  // parent index < child index; -1 for the root
 
-  // Rest means bind (METHOD §0): rest_local[j] = B_parent^-1 * B_j; for the root W_anc^-1 * B_root.
+  // Rest means bind (docs/method.md §0): rest_local[j] = B_parent^-1 * B_j; for the root W_anc^-1 * B_root.
   std::vector<Transform> rest_local;
   // The file's default node transforms: what a player shows for channels a clip does not key.
   // Equal to rest_local except where the file's node pose differs from its bind pose
@@ -71,7 +71,7 @@ void local_to_world(const Skeleton& skeleton, std::span<const Transform> local,
 // World-space rest (bind) joint positions.
 std::vector<glm::vec3> rest_positions(const Skeleton& skeleton);
 
-// Extent of the rest joints along +Y in world space, End Sites excluded (METHOD §0 "height").
+// Extent of the rest joints along +Y in world space, End Sites excluded (docs/method.md §0 "height").
 float rest_height(const Skeleton& skeleton);
 
 }  // namespace chainshift

@@ -43,7 +43,7 @@ bool is_ancestor(const Skeleton& s, int ancestor, int joint) {
   return false;
 }
 
-// Control bones (METHOD §2): with meshes, joints that deform nothing and have no deforming descendant.
+// Control bones (docs/method.md §2): with meshes, joints that deform nothing and have no deforming descendant.
 std::vector<std::uint8_t> find_control_bones(const Skeleton& s) {
   const int n = s.joint_count();
   std::vector<std::uint8_t> deforming_below(n, 0);

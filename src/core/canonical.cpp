@@ -89,7 +89,7 @@ void subtree(const Skeleton& s, const std::vector<std::uint8_t>& use, int j, std
     if (use[c]) subtree(s, use, c, out);
 }
 
-// Pole-target-like controls (METHOD §1.1 rule 1): leaves that hang from the root or one of its
+// Pole-target-like controls (docs/method.md §1.1 rule 1): leaves that hang from the root or one of its
 // children, far from their parent (> 25 % of the rest pose's bounding-box diagonal) and from every
 // other joint (> 15 %). IK feet under the root lie next to a leg's end and stay.
 std::vector<int> pole_like_joints(const Skeleton& s, const std::vector<glm::vec3>& p) {
@@ -119,7 +119,7 @@ std::vector<int> pole_like_joints(const Skeleton& s, const std::vector<glm::vec3
   return out;
 }
 
-// The mirror-symmetry plane (METHOD §1.1 rule 2). Candidate planes bisect the sub-trees of any two
+// The mirror-symmetry plane (docs/method.md §1.1 rule 2). Candidate planes bisect the sub-trees of any two
 // siblings of the same shape; a plane costs the mean distance, capped at 10 % of height, from each
 // joint's reflection to the nearest joint of the same sub-tree shape. The cheapest plane's normal is
 // then refitted from the joints that reflect onto each other. Front legs reflected onto hind legs

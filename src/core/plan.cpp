@@ -1,5 +1,5 @@
 // Compiling a RetargetPlan: joint indexing, drivers, chords, rest alignment, root motion and IK
-// tables (METHOD §4-§5).
+// tables (docs/method.md §4-§5).
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -69,7 +69,7 @@ struct ChainGeometry {
   float descent = 0.0f;  // how far the chain descends below its first joint, heights
 };
 
-// METHOD §4 item 3: the polyline (branch point, chain joints, tip), bone midpoints, and the ankle.
+// docs/method.md §4 item 3: the polyline (branch point, chain joints, tip), bone midpoints, and the ankle.
 ChainGeometry chain_geometry(const Rig& r, const Chain& c) {
   ChainGeometry g;
   g.nodes = collapse(r, c);

@@ -1,4 +1,4 @@
-// The per-frame routine (METHOD §6) on the CPU: source FK, root transfer, imitation with target FK,
+// The per-frame routine (docs/method.md §6) on the CPU: source FK, root transfer, imitation with target FK,
 // chain-goal scaling, IK per chain, control joints, target local TRS.
 //
 // Speed (issue 6) without changing a bit of the output. Every value is computed by the same float

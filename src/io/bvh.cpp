@@ -1,6 +1,6 @@
 // BVH (Biovision hierarchy) reading and writing.
 //
-// Conventions (METHOD §0): the bind pose is the zero-rotation pose built from the OFFSETs; End Sites
+// Conventions (docs/method.md §0): the bind pose is the zero-rotation pose built from the OFFSETs; End Sites
 // are leaf joints flagged end_site; position channels replace the OFFSET; rotation channels compose
 // in the order listed, in degrees, R = R(c1) * R(c2) * R(c3); the local transform is T * R.
 #include <algorithm>

@@ -1,5 +1,5 @@
-// Chains (METHOD §2, §7.1) on a hand-built skeleton and on the bundled files, and the canonical
-// frame (METHOD §1) of every bundled character.
+// Chains (docs/method.md §2, §7.1) on a hand-built skeleton and on the bundled files, and the canonical
+// frame (docs/method.md §1) of every bundled character.
 #include "chainshift/armature.h"
 
 #include <gtest/gtest.h>
@@ -103,7 +103,7 @@ std::string error_of(const std::function<void()>& f) {
   return "(no error)";
 }
 
-// ---- METHOD §7.1 on a hand-built skeleton ----
+// ---- docs/method.md §7.1 on a hand-built skeleton ----
 
 TEST(ArmatureChains, BranchedSkeletonFollowsTheChainRules) {
   const Character ch = hand_built(biped(), false);
@@ -313,7 +313,7 @@ TEST(ArmatureEdits, UnknownNamesAreErrorsNamingThem) {
   expect_error(e, "'Wspine'");
 }
 
-// ---- IK-style control joints detected from the clips (METHOD §2) ----
+// ---- IK-style control joints detected from the clips (docs/method.md §2) ----
 
 // A robot-like rig: legs that end at the knee and IK feet hanging from the root bone, which the clip
 // moves by translation so that they follow the shins (the foot 0.45 below the knee). `stretch`
@@ -416,7 +416,7 @@ TEST(ArmatureControlJoints, FeetThatLeaveTheirRestDistanceOrNeverMoveAreNotContr
   EXPECT_EQ(build_armature(no_clips).take().control_attach[no_clips.skeleton.find("IKfoot_L")], -1);
 }
 
-// ---- The real files' chains, written out (checked by eye against METHOD §2 and the data README) ----
+// ---- The real files' chains, written out (checked by eye against docs/method.md §2 and the data README) ----
 
 std::vector<ChainSpec> chains_of(const std::string& file, const ArmatureOptions& options = {}) {
   const Character ch = load_or_fail(file);
@@ -572,7 +572,7 @@ TEST(ArmatureRealFiles, KayKitHandSlotsAreControlBonesOnlyWithTheMannequinAsRefe
   EXPECT_EQ(chain_specs(s, b), expected);
 }
 
-// ---- Canonical frame (METHOD §1) ----
+// ---- Canonical frame (docs/method.md §1) ----
 
 
 void expect_axis(const glm::vec3& v, const glm::vec3& axis, const std::string& what) {

@@ -1,4 +1,4 @@
-// METHOD §7.4 (the retargeted motion does not depend on the source's placement, axes, units or
+// docs/method.md §7.4 (the retargeted motion does not depend on the source's placement, axes, units or
 // joint names) and §7.10 (a baked clip re-imported plays the same poses at the same times).
 #include <gtest/gtest.h>
 

@@ -1,4 +1,4 @@
-// The canonical frame (METHOD §1) on every character the project ships, humanoid or not, as read
+// The canonical frame (docs/method.md §1) on every character the project ships, humanoid or not, as read
 // from its file and on copies turned about up: up, facing and left agree with the hand-labelled
 // landmarks (every bundled file faces +Z with +Y up and its left at +X once its node transforms
 // are applied), and the frame turns with the character, so no world-axis default decides.

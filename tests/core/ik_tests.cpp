@@ -1,4 +1,4 @@
-// METHOD §7.8: each solver reaches reachable goals to 1e-4 of chain length, preserves bone lengths,
+// docs/method.md §7.8: each solver reaches reachable goals to 1e-4 of chain length, preserves bone lengths,
 // and handles unreachable and degenerate goals without NaN.
 #include <gtest/gtest.h>
 

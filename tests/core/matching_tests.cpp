@@ -1,4 +1,4 @@
-// Chain matching (METHOD §3, §7.2, §7.4): self-matches, rectangular matches, the real pairs with
+// Chain matching (docs/method.md §3, §7.2, §7.4): self-matches, rectangular matches, the real pairs with
 // no hand mapping, invariance to axes, units, names and order, and the mapping file.
 #include "chainshift/matching.h"
 
@@ -51,7 +51,7 @@ const char* kKayKitAnim = "KayKit_Rig_Medium_MovementBasic.glb";
 
 std::string chain_name(const Rig& rig, int chain) { return chain < 0 ? "-" : rig.armature.chains[chain].name; }
 
-// ---- METHOD §7.2 ----
+// ---- docs/method.md §7.2 ----
 
 TEST(MatchChains, SelfMatchIsTheIdentity) {
   for (const testing::BundledFile& f : testing::kBundledFiles) {
@@ -118,7 +118,7 @@ TEST(MatchChains, RectangularLeavesExactlyTheSurplusUnmatched) {
   }
 }
 
-// ---- METHOD §3 on the real pairs, no hand mapping ----
+// ---- docs/method.md §3 on the real pairs, no hand mapping ----
 
 struct BodyLabels {
   const char* file;
@@ -220,7 +220,7 @@ TEST(MatchChains, RealPairsMatchTheirTrueCounterparts) {
                   chain_name(s.rig, p.source_chain).c_str(), p.score, p.confidence);
       if (p.source_chain < 0) continue;
       const std::string what = label + " " + part;
-      // A one-joint chain has no direction (METHOD §2), so with unit weights it scores at most 3:
+      // A one-joint chain has no direction (docs/method.md §2), so with unit weights it scores at most 3:
       // the score and confidence bounds apply to pairs of real chains.
       const bool multi = nodes(s.rig, p.source_chain) > 1 && nodes(t.rig, tc) > 1;
       if (multi) {
@@ -274,7 +274,7 @@ TEST(MatchChains, EveryOrderedPairOfTheHumansMatchesTheirBodies) {
     }
 }
 
-// ---- Invariance (METHOD §1, §7.4) ----
+// ---- Invariance (docs/method.md §1, §7.4) ----
 
 struct SourceVariant {
   std::string what;
@@ -309,7 +309,7 @@ std::vector<SourceVariant> variants_of(const Character& ch) {
 
 // With `geometry_only`, the name term is off: renaming cannot change anything. With the default
 // weights the name term (0.1) may break near-ties differently once the names are gone, so for
-// renamed sources only the labelled body chains must agree (METHOD §3: geometry decides).
+// renamed sources only the labelled body chains must agree (docs/method.md §3: geometry decides).
 void expect_same_mappings(const char* target_file, const BodyLabels& target_labels, bool geometry_only) {
   const Character cmu = load_or_fail("cmu_01_01.bvh");
   MatchWeights w;
@@ -357,7 +357,7 @@ TEST(MatchInvariance, CmuOntoRobotDoesNotDependOnAxesUnitsNamesOrOrder) {
 // Known failure (reported): canonical_frame snaps left/forward to a world axis within 15 degrees,
 // so a source turned by less than that is snapped back onto the world axes and its canonical frame
 // is off by the whole turn. cmu turned 10 degrees gets another finger mapping on rigify_human
-// (palm.02.L loses LeftFingerBase to palm.04.L) and scores off by up to 0.15. METHOD §1 asks for
+// (palm.02.L loses LeftFingerBase to palm.04.L) and scores off by up to 0.15. docs/method.md §1 asks for
 // invariance at any angle; enable once the snap no longer undoes small turns.
 TEST(MatchInvariance, SmallTurnsAreNotSnappedAway) {
   const Character cmu = load_or_fail("cmu_01_01.bvh");
@@ -401,7 +401,7 @@ TEST(MatchInvariance, FoxOntoItselfAndOntoARenamedCopy) {
   }
 }
 
-// ---- The mapping file (METHOD §3) ----
+// ---- The mapping file (docs/method.md §3) ----
 
 std::string error_text(const Result<ChainMapping>& r) { return r.ok() ? "(no error)" : r.error().what(); }
 

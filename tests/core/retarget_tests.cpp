@@ -24,7 +24,7 @@ using testing::data_path;
 using testing::load;
 using testing::Loaded;
 
-// ---- METHOD §7.3: identity ----
+// ---- docs/method.md §7.3: identity ----
 
 TEST(RetargetIdentity, EveryBundledClipOntoItsOwnCharacterReproducesIt) {
   const std::vector<std::pair<std::string, std::string>> files = {
@@ -46,7 +46,7 @@ TEST(RetargetIdentity, EveryBundledClipOntoItsOwnCharacterReproducesIt) {
       for (int f = 0; f < src.frames; ++f)
         for (int j = 0; j < s.joint_count(); ++j) {
           // Control bones deform nothing and sit at their bind (rest) transform by definition;
-          // IK-style control joints follow their limb rigidly, as METHOD §2 requires.
+          // IK-style control joints follow their limb rigidly, as docs/method.md §2 requires.
           if (c->rig.armature.control_bone[j] || c->rig.armature.control_attach[j] >= 0) continue;
           worst = std::max(worst, glm::length(glm::vec3(ws[f * s.joint_count() + j][3]) - glm::vec3(wo[f * s.joint_count() + j][3])));
         }
@@ -108,7 +108,7 @@ TEST(RetargetSameMotion, FoxRunBvhOntoFoxReproducesRunOnItsKeyTimes) {
   EXPECT_LE(worst, 1e-4f * height);
 }
 
-// ---- METHOD §7.7: chain scaling ----
+// ---- docs/method.md §7.7: chain scaling ----
 
 // A symmetric stick figure, 2 units tall, with arms of length `arm` along +-X.
 Character stick_figure(float arm) {
@@ -185,7 +185,7 @@ TEST(ChainScaling, OffsetsScaleByOneMinusDTimesTheLengthRatio) {
   }
 }
 
-// ---- METHOD §7.5: the target's bind frames do not matter ----
+// ---- docs/method.md §7.5: the target's bind frames do not matter ----
 
 TEST(RetargetBindFrames, RotatedJointFramesGiveTheSameWorldBoneDirections) {
   const auto src = load("cmu_01_01.bvh");
@@ -221,7 +221,7 @@ TEST(RetargetBindFrames, RotatedJointFramesGiveTheSameWorldBoneDirections) {
   EXPECT_LE(worst, 1e-4f * height) << worst / height << " of height";
 }
 
-// ---- METHOD §7.6: joint indexing on the real topologies ----
+// ---- docs/method.md §7.6: joint indexing on the real topologies ----
 
 std::vector<std::pair<std::string, std::string>> pairing_names(const Loaded& s, const std::string& sc, const Loaded& t,
                                                                const std::string& tc) {
@@ -342,7 +342,7 @@ TEST_P(RealPairs, BoneLengthsHandsFeetFloorAndLimbDirections) {
       grounded += gap <= 0.03f * ht;
     }
     ASSERT_GT(contact, 0);
-    // Hands and feet go where the scaled source's go: each IK chain's end against its goal (METHOD
+    // Hands and feet go where the scaled source's go: each IK chain's end against its goal (docs/method.md
     // §5, d = 1, relative anchor), as a fraction of the chain length; 95th percentile over frames.
     std::vector<float> reach;
     for (const auto& chain : plan.ik_chains) {

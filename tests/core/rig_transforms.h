@@ -1,7 +1,7 @@
 // Test helpers that change how a character is stored without changing what it is: a world
 // transform above the skeleton, joint renaming and a different (still valid) depth-first order, and
 // skeletons built by hand. Used to check that chains, canonical frames and mappings do not depend on
-// axes, units, names or sibling order (METHOD §1, §7.1, §7.4).
+// axes, units, names or sibling order (docs/method.md §1, §7.1, §7.4).
 #pragma once
 
 #include <gtest/gtest.h>

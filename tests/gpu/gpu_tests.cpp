@@ -1,4 +1,4 @@
-// METHOD §7.9: the Vulkan backend equals the CPU reference (retarget_clip) on every frame and joint of
+// docs/method.md §7.9: the Vulkan backend equals the CPU reference (retarget_clip) on every frame and joint of
 // every test pair, on lavapipe with the validation layer on (any validation message fails). Also:
 // one submission of many mixed jobs, a host-owned (borrowed) device, degenerate inputs, the CPU
 // fallback for solvers the shader lacks, the pipeline cache on disk.
