@@ -46,7 +46,8 @@ LoadOptions& default_load_options() {
 
 void fail_limit(const std::string& file, const std::string& what, uint64_t value, uint64_t limit, const char* limit_name) {
   throw Error(file + ": " + what + " is " + std::to_string(value) + ", over the limit of " + std::to_string(limit) +
-              " (LoadLimits::" + limit_name + ")");
+                  " (LoadLimits::" + limit_name + ")",
+              ErrorCode::kLimit);
 }
 
 namespace {
@@ -54,13 +55,13 @@ namespace {
 // Opens a regular file of at most max_bytes; returns its size.
 uintmax_t open_limited(const std::string& path, uint64_t max_bytes, std::ifstream& in) {
   std::error_code ec;
-  if (!fs::exists(path, ec)) throw Error(path + ": no such file");
-  if (!fs::is_regular_file(path, ec)) throw Error(path + ": not a regular file");
+  if (!fs::exists(path, ec)) throw Error(path + ": no such file", ErrorCode::kIo);
+  if (!fs::is_regular_file(path, ec)) throw Error(path + ": not a regular file", ErrorCode::kIo);
   const uintmax_t size = fs::file_size(path, ec);
-  if (ec) throw Error(path + ": cannot read the file size: " + ec.message());
+  if (ec) throw Error(path + ": cannot read the file size: " + ec.message(), ErrorCode::kIo);
   if (size > max_bytes) fail_limit(path, "the file size in bytes", size, max_bytes, "max_file_bytes");
   in.open(path, std::ios::binary);
-  if (!in) throw Error(path + ": cannot open the file");
+  if (!in) throw Error(path + ": cannot open the file", ErrorCode::kIo);
   return size;
 }
 
@@ -72,7 +73,7 @@ std::string read_file_limited(const std::string& path, uint64_t max_bytes) {
   std::string bytes(static_cast<size_t>(size), '\0');
   in.read(bytes.data(), static_cast<std::streamsize>(size));
   bytes.resize(static_cast<size_t>(in.gcount()));  // a file that grew since its size was read is not read further
-  if (in.bad()) throw Error(path + ": read error");
+  if (in.bad()) throw Error(path + ": read error", ErrorCode::kIo);
   return bytes;
 }
 
@@ -90,12 +91,12 @@ void read_file_blocks(const std::string& path, uint64_t max_bytes, const std::fu
     on_block(block.get(), n);
     done += n;
   }
-  if (in.bad()) throw Error(path + ": read error");
+  if (in.bad()) throw Error(path + ": read error", ErrorCode::kIo);
 }
 
 std::string read_file_range(const std::string& path, uint64_t offset, size_t n) {
   std::ifstream in(path, std::ios::binary);
-  if (!in) throw Error(path + ": cannot open the file");
+  if (!in) throw Error(path + ": cannot open the file", ErrorCode::kIo);
   in.seekg(static_cast<std::streamoff>(offset));
   std::string bytes(n, '\0');
   if (in) in.read(bytes.data(), static_cast<std::streamsize>(n));
@@ -169,14 +170,14 @@ Status write_file_atomically(const std::string& path, std::string_view bytes) {
   const fs::path target(path);
   const fs::path folder = target.has_parent_path() ? target.parent_path() : fs::path(".");
   std::error_code ec;
-  if (!fs::is_directory(folder, ec)) return Error(path + ": output folder '" + folder.string() + "' does not exist");
+  if (!fs::is_directory(folder, ec)) return Error(path + ": output folder '" + folder.string() + "' does not exist", ErrorCode::kIo);
   std::random_device rd;
   const fs::path temp = folder / ("." + target.filename().string() + ".tmp" + std::to_string(rd()));
   {
     std::ofstream probe(temp, std::ios::binary | std::ios::trunc);
     if (!probe) return Error(path + ": cannot create a temporary file in '" + folder.string() + "'");
   }
-  if (!write_file_checked(temp, bytes)) return Error(path + ": write failed (disk full?)");
+  if (!write_file_checked(temp, bytes)) return Error(path + ": write failed (disk full?)", ErrorCode::kIo);
   fs::rename(temp, target, ec);
   if (ec) {
     const std::string reason = ec.message();

@@ -929,7 +929,7 @@ Result<Character> read_gltf(const std::string& path, const LoadOptions& options)
   try {
     const LoadLimits& limits = options.limits;
     std::error_code ec;
-    if (!std::filesystem::exists(path, ec)) return Error(path + ": no such file");
+    if (!std::filesystem::exists(path, ec)) return Error(path + ": no such file", ErrorCode::kIo);
     if (!std::filesystem::is_regular_file(path, ec)) return Error(path + ": not a regular file");
     const uint64_t size = std::filesystem::file_size(path, ec);
     if (ec) return Error(path + ": cannot read the file size: " + ec.message());

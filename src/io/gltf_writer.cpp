@@ -207,7 +207,7 @@ Status write_gltf(const Character& target, std::span<const Clip> new_clips, cons
     if (!binary && ext != ".gltf") return Error(out_path + ": output must end in .glb or .gltf");
     const fs::path folder = out.has_parent_path() ? out.parent_path() : fs::path(".");
     std::error_code ec;
-    if (!fs::is_directory(folder, ec)) return Error(out_path + ": output folder '" + folder.string() + "' does not exist");
+    if (!fs::is_directory(folder, ec)) return Error(out_path + ": output folder '" + folder.string() + "' does not exist", ErrorCode::kIo);
     for (size_t i = 0; i < new_clips.size(); ++i) check_new_clip(out_path, new_clips[i], i);
 
     GltfAsset doc = *source;  // a copy: the character stays as it was read

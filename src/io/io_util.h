@@ -29,7 +29,7 @@ auto guarded_result(const std::string& file, F&& body) -> decltype(body()) {
   } catch (const Error& e) {
     return e;
   } catch (const std::bad_alloc&) {
-    return Error(file + ": out of memory");
+    return Error(file + ": out of memory", ErrorCode::kLimit);
   } catch (const std::exception& e) {
     return Error(file + ": " + e.what());
   }

@@ -326,6 +326,24 @@ TEST(HostileLimits, ABvhDeclaring10MillionFramesWithoutDataIsRefused) {
   EXPECT_EQ(r.value().clips[0].frame_times.size(), 2u);
 }
 
+// The error says what kind of failure it is: a limit, the file system, or bad content.
+TEST(HostileLimits, ErrorsCarryTheirKind) {
+  TempDir dir;
+  const std::string file = (dir.path / "frames.bvh").string();
+  write_all(file, "HIERARCHY\nROOT Hips\n{\n OFFSET 0 0 0\n End Site\n {\n OFFSET 0 1 0\n }\n}\nMOTION\nFrames: 10000000\nFrame Time: 0.0083333\n");
+  const Result<Character> over = io::read_bvh(file);
+  ASSERT_FALSE(over.ok());
+  EXPECT_EQ(over.error().code(), ErrorCode::kLimit) << over.error().what();
+  const Result<Character> missing = io::load_character((dir.path / "nowhere.glb").string());
+  ASSERT_FALSE(missing.ok());
+  EXPECT_EQ(missing.error().code(), ErrorCode::kIo) << missing.error().what();
+  const std::string broken = (dir.path / "broken.bvh").string();
+  write_all(broken, "HIERARCHY\nROOT\n");
+  const Result<Character> bad = io::read_bvh(broken);
+  ASSERT_FALSE(bad.ok());
+  EXPECT_EQ(bad.error().code(), ErrorCode::kInvalidInput) << bad.error().what();
+}
+
 // Lowered limits, each under the figures of the bundled files they are tried on (CesiumMan: 22
 // nodes, 57 channels of 48 keys over 2 s; cesiumman_walk.bvh alike; Fox: 26 nodes, 83 keys).
 struct LimitCase {
