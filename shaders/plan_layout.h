@@ -50,7 +50,7 @@
 // f: (rest translation, 0); rest rotation; (rest scale, 0); (chord_rest, 0); post
 #define CS_TARGET_F_SLOTS 5
 
-// ---- per IK chain (every chain of the plan, in its order) ----
+// ---- per IK chain (the chains that solve, in the plan's order) ----
 // i: (first, count, source root, source end); (virtual control, iterations, anchor, solve 0|1);
 //    (solver, 0, 0, 0)
 #define CS_CHAIN_I_SLOTS 3

@@ -89,14 +89,21 @@ int pack_plan(const RetargetPlan& plan, PlanTables& t) {
     t.f.push_back(glm::vec4(plan.chord_rest[j], 0.0f));
     t.f.push_back(q4(plan.post[j]));
   }
+  // The chains that solve, in the plan's order: the others cost the kernel a loop iteration per
+  // frame for nothing (rigify's imitation ran at 0.65x with every chain packed and skipped).
+  std::vector<const RetargetPlan::IkChain*> solving;
+  for (const auto& c : plan.ik_chains)
+    if (c.solve) solving.push_back(&c);
   const int chain_i = size(t.i);
-  for (const auto& c : plan.ik_chains) {
+  for (const auto* chain : solving) {
+    const auto& c = *chain;
     t.i.push_back(glm::ivec4(c.first, c.count, c.source_root, c.source_end));
     t.i.push_back(glm::ivec4(c.virtual_control, c.iterations, anchor_code(c.anchor), c.solve ? 1 : 0));
     t.i.push_back(glm::ivec4(solver_code(c.solver), 0, 0, 0));
   }
   const int chain_f = size(t.f);
-  for (const auto& c : plan.ik_chains) {
+  for (const auto* chain : solving) {
+    const auto& c = *chain;
     t.f.push_back(glm::vec4(c.length_ratio, c.source_end_rest_height, c.target_end_rest_height, c.d));
     t.f.push_back(glm::vec4(c.tolerance, 0.0f, 0.0f, 0.0f));
   }
@@ -119,7 +126,7 @@ int pack_plan(const RetargetPlan& plan, PlanTables& t) {
   const int flags = (plan.same_rig ? CS_FLAG_SAME_RIG : 0) | (plan.root_rules.in_place ? CS_FLAG_IN_PLACE : 0) |
                     (plan.root_rules.foot_contact ? CS_FLAG_FOOT_CONTACT : 0);
   t.i[header + CS_H_COUNTS] = {ns, nt, plan.target_pelvis, plan.source_pelvis};
-  t.i[header + CS_H_SIZES] = {flags, static_cast<int>(plan.ik_chains.size()), static_cast<int>(plan.controls.size()),
+  t.i[header + CS_H_SIZES] = {flags, static_cast<int>(solving.size()), static_cast<int>(plan.controls.size()),
                               static_cast<int>(plan.source_feet.size())};
   t.i[header + CS_H_BASE0] = {static_cast<int>(plan.target_feet.size()), fh, source_i, target_i};
   t.i[header + CS_H_BASE1] = {chain_i, control_i, ik_joint_i, source_feet_i};

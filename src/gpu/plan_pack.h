@@ -16,12 +16,12 @@ struct PlanTables {
   std::vector<glm::ivec4> i;
 };
 
-// Appends `plan`'s tables as they are (the plan must pass validate()); returns the index of its
-// header in tables.i.
+// Appends `plan`'s tables as they are (the plan must pass validate()), of the IK chains those that
+// solve; returns the index of its header in tables.i.
 int pack_plan(const RetargetPlan& plan, PlanTables& tables);
 
 // The plan fields the tables at `header` hold, read back through the same layout: every field
-// pack_plan writes is set, the others keep their defaults.
+// pack_plan writes is set (ik_chains: the chains that solve), the others keep their defaults.
 RetargetPlan unpack_plan(const PlanTables& tables, int header);
 
 int anchor_code(Anchor anchor);  // CS_ANCHOR_*

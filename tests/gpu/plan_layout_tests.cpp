@@ -60,9 +60,13 @@ void expect_packed_fields_equal(const RetargetPlan& p, const RetargetPlan& u) {
   }
   EXPECT_EQ(u.chord_rest, p.chord_rest);
   expect_same_quats(u.post, p.post, "post");
-  ASSERT_EQ(u.ik_chains.size(), p.ik_chains.size());
-  for (size_t c = 0; c < p.ik_chains.size(); ++c) {
-    const auto &a = u.ik_chains[c], &b = p.ik_chains[c];
+  // The chains that solve, in order (the kernel runs no other).
+  std::vector<const RetargetPlan::IkChain*> solving;
+  for (const auto& c : p.ik_chains)
+    if (c.solve) solving.push_back(&c);
+  ASSERT_EQ(u.ik_chains.size(), solving.size());
+  for (size_t c = 0; c < solving.size(); ++c) {
+    const auto &a = u.ik_chains[c], &b = *solving[c];
     SCOPED_TRACE(b.name);
     EXPECT_EQ(a.first, b.first);
     EXPECT_EQ(a.count, b.count);
@@ -85,7 +89,9 @@ void expect_packed_fields_equal(const RetargetPlan& p, const RetargetPlan& u) {
     EXPECT_EQ(u.controls[c].limb, p.controls[c].limb);
     EXPECT_EQ(u.controls[c].rest_relative, p.controls[c].rest_relative);
   }
-  EXPECT_EQ(u.ik_joints, p.ik_joints);
+  // Every packed chain's joints, at the plan's indices.
+  for (const auto& c : u.ik_chains)
+    for (int q = 0; q < c.count; ++q) EXPECT_EQ(u.ik_joints[c.first + q], p.ik_joints[c.first + q]);
   EXPECT_EQ(u.source_feet, p.source_feet);
   EXPECT_EQ(u.target_feet, p.target_feet);
   EXPECT_EQ(u.source_foot_rest, p.source_foot_rest);
