@@ -357,6 +357,9 @@ void main() {
     const ivec4 cb = plan_i[chain_i + CS_CHAIN_I_SLOTS * ci + 1];  // virtual-end control, iterations, anchor, solve
     if (cb.w == 0) continue;
     solved = true;
+    // Contact-anchored goals are the imitated end itself unless planted; the kernel does not plant
+    // (planted clips run on the CPU), so the chain keeps its imitated pose.
+    if (cb.z == CS_ANCHOR_CONTACT) continue;
     const vec4 fa = plan_f[chain_f + CS_CHAIN_F_SLOTS * ci];       // length ratio, source end rest height, target end rest height, d
     const vec4 fb = plan_f[chain_f + CS_CHAIN_F_SLOTS * ci + 1];   // tolerance
     const int first = ca.x, n = ca.y;

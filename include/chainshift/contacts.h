@@ -29,10 +29,14 @@ struct ContactSettings {
 };
 
 // One contact: source joint `joint` is on the ground from frame `first` to frame `last` (inclusive).
+// `slide`: how far the joint moves along the floor from its first to its last frame, in character
+// heights (near 0 for a foot on the floor; a stride for an in-place clip's stance foot, which slides
+// back under a still root).
 struct FootContact {
   int joint = -1;
   std::string name;
   int first = 0, last = 0;
+  float slide = 0.0f;
 };
 
 // The contacts of `feet` (source joint indices) over every frame of `clip` (frames of `skeleton`),

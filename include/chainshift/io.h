@@ -194,7 +194,7 @@ Result<ChainMapping> read_mapping(const std::string& path, Rig& source, Rig& tar
 // ---- Retarget settings file (JSON) ----
 
 // {"defaults": {"ik": "auto"|"on"|"off", "solver": "fabrik"|"ccd"|"jacobian", "iterations": int > 0,
-//               "tolerance": number > 0, "d": number, "anchor": "auto"|"relative"|"world"|"floor"},
+//               "tolerance": number > 0, "d": number, "anchor": "auto"|"relative"|"world"|"floor"|"contact"},
 //  "chains": {"<target chain>": {the same keys, any subset}},
 //  "root_motion": {"floor": "auto"|"world"|"clip", "horizontal_scale": number >= 0,
 //                  "vertical_scale": number >= 0, "in_place": bool},

@@ -20,12 +20,14 @@
 namespace chainshift {
 
 // Where an IK goal is anchored (docs/method.md §5). kRelative: this frame's target chain root plus the
-// source's root-to-end offset, scaled; kWorld: the source end's world point carried over by the
-// canonical frames, scaled about the chain root; kFloor: as kRelative horizontally, but the height
-// above the target's floor is the source end's height above the source's floor, scaled like the
-// pelvis, so feet that touch the source's floor touch the target's. kAuto: kRelative (foot contact
-// already grounds the legs; see RootMotionSettings).
-enum class Anchor { kAuto, kRelative, kWorld, kFloor };
+// source's root-to-end offset, scaled (the method's goal); kWorld: the source end's world point
+// carried over by the canonical frames, scaled about the chain root; kFloor: as kRelative
+// horizontally, but the height above the target's floor is the source end's height above the
+// source's floor, scaled like the pelvis, so feet that touch the source's floor touch the target's.
+// kContact (beyond the method): the goal is where imitation puts the chain's end, so the chain keeps
+// its imitated pose, except while the source's foot is in contact: then the foot stays where it
+// landed (planting), blended in and out. kAuto: kContact (chosen by the quality table, README).
+enum class Anchor { kAuto, kRelative, kWorld, kFloor, kContact };
 // kAuto: IK on the legs (chains that reach the ground, docs/method.md §4's leg rule), where foot contacts
 // matter and proportions allow it; off elsewhere, where imitation keeps the source's limb directions.
 enum class IkMode { kAuto, kOn, kOff };
@@ -116,11 +118,16 @@ struct RetargetPlan {
   float pelvis_ratio = 1.0f;
   float source_floor = 0.0f, target_floor = 0.0f;  // heights along up, world units
   glm::mat4 target_pelvis_parent_rest{1.0f};       // world transform of the pelvis's parent at rest
-  // The feet: every leg's ankle and the joints below it (a virtual end too), with each one's rest
-  // height above its character's lowest rest joint. Foot contact measures each foot from its own
-  // rest height, so a chibi ankle at 12 % of height and a human one at 5 % both stand.
+  // The feet that stand: every leg's ankle (and a virtual end that stands for its foot), with each
+  // one's rest height above its character's lowest rest joint. Foot contact measures each from its
+  // own rest height, so a chibi ankle at 12 % of height and a human one at 5 % both stand. The ankle,
+  // not the toes: toe joints sit at different places of the foot from rig to rig (CMU's is the ball
+  // of the foot), the ankle means the same on every leg (docs/method.md, foot contact).
   std::vector<int> source_feet, target_feet;
   std::vector<float> source_foot_rest, target_foot_rest;
+  // The source joints whose contacts are found (detect_contacts): every leg's ankle and the joints
+  // below it (toes), and a virtual end.
+  std::vector<int> source_contact_joints;
 
   // IK chains, hierarchy order.
   struct IkChain {

@@ -174,7 +174,7 @@ void run_retarget(const RetargetArgs& a) {
     j["clips"] = nlohmann::json::array();
     for (const ClipResult& r : results) {
       nlohmann::json contacts = nlohmann::json::array();
-      for (const FootContact& c : r.contacts) contacts.push_back({{"foot", c.name}, {"first", c.first}, {"last", c.last}});
+      for (const FootContact& c : r.contacts) contacts.push_back({{"foot", c.name}, {"first", c.first}, {"last", c.last}, {"slide", c.slide}});
       j["clips"].push_back({{"name", r.name}, {"source_clip", r.source_clip}, {"frames", r.frames}, {"contacts", contacts}});
     }
     j["retarget_ms"] = run_ms;  // every clip, on the device (one batch on the GPU)

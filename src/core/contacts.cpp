@@ -44,7 +44,7 @@ std::vector<FootContact> detect_contacts(const Skeleton& skeleton, const DenseCl
   for (int f = 0; f < frames; ++f) {
     float lowest = 3.4e38f, slowest = 3.4e38f;
     for (size_t i = 0; i < nf; ++i)
-      if (slowest == 3.4e38f && above[i][f] < lowest) lowest = above[i][f], ground_velocity[f] = vel[i][f];
+      if (above[i][f] < lowest) lowest = above[i][f], ground_velocity[f] = vel[i][f];
     for (size_t i = 0; i < nf; ++i)
       if (above[i][f] <= cs.height && glm::length(vel[i][f]) < slowest) slowest = glm::length(vel[i][f]), ground_velocity[f] = vel[i][f];
   }
@@ -60,9 +60,12 @@ std::vector<FootContact> detect_contacts(const Skeleton& skeleton, const DenseCl
     if (joint < 0 || joint >= nj) continue;
     bool in = false;
     int first = 0;
+    auto at = [&](int f) { return glm::vec3(world[static_cast<size_t>(f) * nj + joint][3]); };
     auto close = [&](int last) {
-      if (clip.times[last] - clip.times[first] + 1e-6f >= cs.min_duration)
-        out.push_back({joint, skeleton.names[joint], first, last});
+      if (clip.times[last] - clip.times[first] + 1e-6f < cs.min_duration) return;
+      glm::vec3 d = at(last) - at(first);
+      d -= up * glm::dot(d, up);
+      out.push_back({joint, skeleton.names[joint], first, last, glm::length(d) / height});
     };
     for (int f = 0; f < frames; ++f) {
       const float v = glm::length(vel[i][f] - ground_velocity[f]);

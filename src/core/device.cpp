@@ -63,7 +63,7 @@ Result<ClipWork> prepare_clip(const Rig& source, const Rig& target, const ChainM
   w.plan = std::move(plan).value();
   const Skeleton& skeleton = *source.skeleton;
   w.frames = settings.fps > 0.0f ? sample_dense_at_rate(skeleton, clip, settings.fps) : sample_dense(skeleton, clip);
-  w.contacts = detect_contacts(skeleton, w.frames, w.plan.source_feet, source.frame.up, source.frame.height, settings.contacts);
+  w.contacts = detect_contacts(skeleton, w.frames, w.plan.source_contact_joints, source.frame.up, source.frame.height, settings.contacts);
   return w;
 }
 

@@ -406,25 +406,26 @@ RetargetPlan compile(const Rig& source, const Rig& target, const ChainMapping& m
       }
     }
     if (jp.target_ankle >= 0) {
-      // The ankle and every joint below it, each with its rest height above the lowest rest joint.
-      auto below = [](const Skeleton& s, const glm::vec3& up, int first, int virtual_end, std::vector<int>& out,
-                      std::vector<float>& rest) {
-        const float floor = lowest_rest(s, up);
-        auto add = [&](int j) {
-          out.push_back(j);
-          rest.push_back(glm::dot(world_pos(s, j), up) - floor);
-        };
-        for (int j = first; j < s.joint_count(); ++j) {
-          bool inside = j == first;
-          for (int p = s.parents[j]; p >= 0 && !inside; p = s.parents[p]) inside = p == first;
-          if (inside && !s.end_site[j]) add(j);
-        }
-        if (virtual_end >= 0 && std::find(out.begin(), out.end(), virtual_end) == out.end()) add(virtual_end);
+      // Grounding measures the ankle (and a virtual end that stands for the foot), each from its rest
+      // height above the lowest rest joint; contacts are found for the ankle and every joint below it.
+      auto add = [](const Skeleton& s, const glm::vec3& up, int j, std::vector<int>& out, std::vector<float>* rest) {
+        if (std::find(out.begin(), out.end(), j) != out.end()) return;
+        out.push_back(j);
+        if (rest) rest->push_back(glm::dot(world_pos(s, j), up) - lowest_rest(s, up));
       };
       const int target_ankle = jp.target_nodes[static_cast<size_t>(jp.target_ankle)].back();
       const int source_ankle = jp.source_nodes[static_cast<size_t>(jp.source_node[static_cast<size_t>(jp.target_ankle)])].back();
-      below(ts, glm::normalize(target.frame.up), target_ankle, tc.virtual_end, plan.target_feet, plan.target_foot_rest);
-      below(ss, glm::normalize(source.frame.up), source_ankle, sc.virtual_end, plan.source_feet, plan.source_foot_rest);
+      const glm::vec3 tup = glm::normalize(target.frame.up), sup = glm::normalize(source.frame.up);
+      add(ts, tup, target_ankle, plan.target_feet, &plan.target_foot_rest);
+      if (tc.virtual_end >= 0) add(ts, tup, tc.virtual_end, plan.target_feet, &plan.target_foot_rest);
+      add(ss, sup, source_ankle, plan.source_feet, &plan.source_foot_rest);
+      if (sc.virtual_end >= 0) add(ss, sup, sc.virtual_end, plan.source_feet, &plan.source_foot_rest);
+      for (int j = source_ankle; j < ss.joint_count(); ++j) {
+        bool inside = j == source_ankle;
+        for (int p = ss.parents[j]; p >= 0 && !inside; p = ss.parents[p]) inside = p == source_ankle;
+        if (inside && !ss.end_site[j]) add(ss, sup, j, plan.source_contact_joints, nullptr);
+      }
+      if (sc.virtual_end >= 0) add(ss, sup, sc.virtual_end, plan.source_contact_joints, nullptr);
     }
     // IK chain. A leg paired by its ankle solves for the ankle (the feet and toes below it keep their
     // imitated rotations): a chibi's large foot must not bend a human's knee to reach its toe.
@@ -613,7 +614,7 @@ void apply_settings(RetargetPlan& plan, const RetargetSettings& settings) {
     chain.iterations = cs.iterations;
     chain.tolerance = cs.tolerance;
     chain.d = cs.d;
-    chain.anchor = cs.anchor == Anchor::kAuto ? Anchor::kRelative : cs.anchor;
+    chain.anchor = cs.anchor == Anchor::kAuto ? Anchor::kContact : cs.anchor;
     chain.plant = chain.solve && cs.plant;
     chain.blend_frames = std::max(0, cs.blend_frames);
   }

@@ -517,7 +517,10 @@ void finish_frame(const RetargetPlan& plan, bool contact, const glm::mat4* sw, c
     const float k = 1.0f + chain.d * (chain.length_ratio - 1.0f);
     const Anchor anchor = chain.anchor;
     glm::vec3 goal;
-    if (anchor == Anchor::kWorld) {
+    if (anchor == Anchor::kContact) {
+      goal = pos(node_world(n - 1));
+      if (!plant || plant[ci].w <= 0.0f) continue;
+    } else if (anchor == Anchor::kWorld) {
       // The source's end position carried into the target's world (same canonical point), then
       // scaled about this frame's chain root.
       const glm::vec3 world_goal = plan.target_origin + (M * (ts - plan.source_origin)) * plan.height_ratio;
@@ -775,6 +778,10 @@ bool plants(const RetargetPlan& plan, const std::vector<FootContact>& contacts) 
 
 namespace {
 
+// Source contacts that slide further than this (character heights) are not planted: the source's feet
+// slide by 0.001-0.042 in cmu_01_01's contacts, KayKit's in-place Walking_A stance feet by 0.19-0.31.
+constexpr float kPlantMaxSlide = 0.1f;
+
 // Per frame and IK chain: (landing point, weight). A contact of a planting chain's source end lands
 // where the unplanted evaluation puts the chain's end at the contact's first frame; the weight rises
 // over blend_frames frames after it and falls over those before its last frame.
@@ -805,13 +812,10 @@ std::vector<glm::vec4> plant_table(const RetargetPlan& plan, const DenseClip& so
         }
         return glm::vec3(world[end][3]);
       };
+      // A foot that slides through its contact on the source (an in-place clip's stance foot,
+      // carried back under a still root) has nowhere to stay: it is not planted.
+      if (c.slide > kPlantMaxSlide) continue;
       const glm::vec3 landed = end_at(c.first);
-      // A foot that slides through its contact (an in-place clip's stance foot, carried back under a
-      // still root) has nowhere to stay: it is not planted. Slides beyond a tenth of the pelvis height.
-      glm::vec3 slide = end_at(c.last) - landed;
-      slide -= plan.target_up * glm::dot(slide, plan.target_up);
-      const float pelvis_height = glm::dot(plan.target_pelvis_rest, plan.target_up) - plan.target_floor;
-      if (glm::length(slide) > 0.1f * std::abs(pelvis_height)) continue;
       const float ramp = static_cast<float>(chain.blend_frames + 1);
       for (int f = c.first; f <= c.last; ++f) {
         const float w = std::min({1.0f, static_cast<float>(f - c.first + 1) / ramp, static_cast<float>(c.last - f + 1) / ramp});

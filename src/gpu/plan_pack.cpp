@@ -37,7 +37,8 @@ int anchor_code(Anchor anchor) {
   switch (anchor) {
     case Anchor::kWorld: return CS_ANCHOR_WORLD;
     case Anchor::kFloor: return CS_ANCHOR_FLOOR;
-    case Anchor::kAuto:  // apply_settings resolves kAuto to kRelative
+    case Anchor::kAuto:  // apply_settings resolves kAuto to kContact
+    case Anchor::kContact: return CS_ANCHOR_CONTACT;
     case Anchor::kRelative: break;
   }
   return CS_ANCHOR_RELATIVE;
@@ -184,7 +185,7 @@ RetargetPlan unpack_plan(const PlanTables& t, int header) {
     RetargetPlan::IkChain chain;
     chain.first = a.x, chain.count = a.y, chain.source_root = a.z, chain.source_end = a.w;
     chain.virtual_control = b.x, chain.iterations = b.y, chain.solve = b.w != 0;
-    chain.anchor = b.z == CS_ANCHOR_WORLD ? Anchor::kWorld : b.z == CS_ANCHOR_FLOOR ? Anchor::kFloor : Anchor::kRelative;
+    chain.anchor = b.z == CS_ANCHOR_WORLD ? Anchor::kWorld : b.z == CS_ANCHOR_FLOOR ? Anchor::kFloor : b.z == CS_ANCHOR_CONTACT ? Anchor::kContact : Anchor::kRelative;
     chain.solver = s.x == CS_SOLVER_CCD ? Solver::kCcd : s.x == CS_SOLVER_JACOBIAN ? Solver::kJacobian : Solver::kFabrik;
     chain.length_ratio = fa.x, chain.source_end_rest_height = fa.y, chain.target_end_rest_height = fa.z, chain.d = fa.w;
     chain.tolerance = fb.x;

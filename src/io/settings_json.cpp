@@ -100,7 +100,8 @@ class SettingsReader {
         else if (v == "relative") c.anchor = Anchor::kRelative;
         else if (v == "world") c.anchor = Anchor::kWorld;
         else if (v == "floor") c.anchor = Anchor::kFloor;
-        else fail(at, "unknown anchor '" + v + "' (expected auto, relative, world or floor)");
+        else if (v == "contact") c.anchor = Anchor::kContact;
+        else fail(at, "unknown anchor '" + v + "' (expected auto, relative, world, floor or contact)");
       } else if (key == "plant") {
         if (!value.is_boolean()) fail(at, "must be true or false, not " + std::string(value.type_name()));
         c.plant = value.get<bool>();

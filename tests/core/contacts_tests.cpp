@@ -127,16 +127,29 @@ TEST(Contacts, RealWalksHaveStepsOnEveryFootAndStillFeetWhileInContact) {
     const float h = s->rig.frame.height;
     // Every ankle (the first foot joint of each leg) has its steps.
     std::map<int, int> steps;
+    int ankle_contacts = 0;
     for (const FootContact& c : work.contacts) {
       ++steps[c.joint];
       ASSERT_LE(c.first, c.last);
       const glm::vec3 a(world[static_cast<size_t>(c.first) * nj + c.joint][3]);
+      // `slide`: the joint's travel along the floor from the first to the last frame, in heights.
+      glm::vec3 travel = glm::vec3(world[static_cast<size_t>(c.last) * nj + c.joint][3]) - a;
+      travel -= s->rig.frame.up * glm::dot(travel, s->rig.frame.up);
+      EXPECT_NEAR(c.slide, glm::length(travel) / h, 1e-5f) << c.name;
+      // Planting keeps contacts that slide by up to 0.1 of height: every CMU contact (0.001-0.042),
+      // no stance of KayKit's in-place walk (0.19-0.31), whose ankle slides back under a still root.
+      if (c.joint == work.plan.source_feet.front() || c.joint == work.plan.source_feet.back()) {
+        ++ankle_contacts;
+        if (walk.over_ground) EXPECT_LT(c.slide, 0.05f) << c.name << " frames " << c.first << "-" << c.last;
+        else EXPECT_GT(c.slide, 0.15f) << c.name << " frames " << c.first << "-" << c.last;
+      }
       for (int f = c.first; f <= c.last && walk.over_ground; ++f) {
         glm::vec3 d = glm::vec3(world[static_cast<size_t>(f) * nj + c.joint][3]) - a;
         d -= s->rig.frame.up * glm::dot(d, s->rig.frame.up);
         EXPECT_LE(glm::length(d), 0.05f * h) << c.name << " frames " << c.first << "-" << c.last << " at " << f;
       }
     }
+    EXPECT_GE(ankle_contacts, 2 * walk.min_steps);
     int ankles_with_steps = 0;
     for (const auto& [joint, n] : steps) ankles_with_steps += n >= walk.min_steps;
     EXPECT_GE(ankles_with_steps, 2) << "both feet step";

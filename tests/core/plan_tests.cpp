@@ -26,11 +26,11 @@ Compiled compile(const char* source, const char* target, const RetargetSettings&
 TEST(Plan, ApplySettingsResolvesEveryRule) {
   Compiled c = compile("cmu_01_01.bvh", "rigify_human.glb");
   RetargetPlan& p = c.plan;
-  // Defaults: IK auto solves the legs only, the anchor resolves to relative, contact is on.
+  // Defaults: IK auto solves the legs only, the anchor resolves to contact, foot contact is on.
   int legs = 0;
   for (const auto& chain : p.ik_chains) {
     EXPECT_EQ(chain.solve, chain.leg) << chain.name;
-    EXPECT_EQ(chain.anchor, Anchor::kRelative) << chain.name;
+    EXPECT_EQ(chain.anchor, Anchor::kContact) << chain.name;
     legs += chain.leg;
   }
   EXPECT_EQ(legs, 2);

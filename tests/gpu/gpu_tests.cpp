@@ -407,6 +407,8 @@ TEST_F(Gpu, RealPairsEverySetting) {
   {
     RetargetSettings s;
     s.defaults.ik = IkMode::kOn;
+    variants.emplace_back("IK on, contact anchor (the default: no contacts, the imitated pose)", s);
+    s.defaults.anchor = Anchor::kRelative;
     variants.emplace_back("IK on, relative", s);
     s.defaults.anchor = Anchor::kWorld;
     s.defaults.d = 0.5f;

@@ -122,7 +122,7 @@ TEST(PlanLayout, RealPlansPackAndReadBackFieldByField) {
       RetargetSettings v;
       v.defaults.ik = k == 3 ? IkMode::kOff : IkMode::kOn;
       v.defaults.solver = static_cast<Solver>(k % 3);
-      v.defaults.anchor = static_cast<Anchor>(k);  // kAuto, kRelative, kWorld, kFloor
+      v.defaults.anchor = static_cast<Anchor>(k);  // kAuto (contact), kRelative, kWorld, kFloor
       v.defaults.d = 0.25f * static_cast<float>(k);
       v.defaults.iterations = 3 + k;
       v.defaults.tolerance = 1e-3f * static_cast<float>(k + 1);
@@ -137,7 +137,9 @@ TEST(PlanLayout, RealPlansPackAndReadBackFieldByField) {
   }
   for (const auto& [plan, header] : packed) expect_packed_fields_equal(plan, gpu::unpack_plan(tables, header));
   // The codes the kernel branches on are the layout's.
-  EXPECT_EQ(gpu::anchor_code(Anchor::kAuto), CS_ANCHOR_RELATIVE);
+  EXPECT_EQ(gpu::anchor_code(Anchor::kAuto), CS_ANCHOR_CONTACT);
+  EXPECT_EQ(gpu::anchor_code(Anchor::kContact), CS_ANCHOR_CONTACT);
+  EXPECT_EQ(gpu::anchor_code(Anchor::kRelative), CS_ANCHOR_RELATIVE);
   EXPECT_EQ(gpu::anchor_code(Anchor::kWorld), CS_ANCHOR_WORLD);
   EXPECT_EQ(gpu::anchor_code(Anchor::kFloor), CS_ANCHOR_FLOOR);
   EXPECT_EQ(gpu::solver_code(Solver::kJacobian), CS_SOLVER_JACOBIAN);
