@@ -59,8 +59,11 @@ struct ChainGeometry {
   std::vector<std::vector<int>> nodes;
   std::vector<float> x;  // arc length of each node's outgoing-bone midpoint, canonical units
   float total = 0.0f;    // polyline length
-  int ankle = -1;        // leg: the ankle node
+  int ankle = -1;        // leg: the ankle node (joint pairing's anchor)
   float ankle_arc = 0.0f;
+  // A leg in the wider sense (kLegFootFraction): the node where it meets the ground, for foot
+  // contact, contacts, planting and IK auto; the ankle when there is one. -1: not a leg.
+  int foot = -1;
   int knee = -1;         // leg: the knee node (before the ankle), or -1
   float knee_arc = 0.0f;
   // Limb: the arc positions of the ends of its two main bones (shoulder, elbow, wrist), when two
@@ -68,6 +71,14 @@ struct ChainGeometry {
   std::vector<float> limb_arc;
   float descent = 0.0f;  // how far the chain descends below its first joint, heights
 };
+
+// A leg (for standing, contacts and planting) ends in the lowest part of its own descent: its lowest
+// point is nearer the floor than this fraction of how far it descends. A human ankle stands at 0.05
+// of height after a 0.45 descent, the Fox's front paw at 0.11 after 0.70, the Quaternius animals' IK
+// paws at 0.08-0.10 (their toes are control tails). Joint pairing keeps its stricter leg (lowest point
+// under 0.05 of height): anchoring the animals' legs at knee and ankle paired the Fox's elbow with
+// the Wolf's (Fox Run -> Wolf 3.3 -> 12.6 deg mean).
+constexpr float kLegFootFraction = 0.25f;
 
 // docs/method.md §4 item 3: the polyline (branch point, chain joints, tip), bone midpoints, and the ankle.
 ChainGeometry chain_geometry(const Rig& r, const Chain& c) {
@@ -124,13 +135,15 @@ ChainGeometry chain_geometry(const Rig& r, const Chain& c) {
   for (size_t k = first; k < poly.size(); ++k) lowest = std::min(lowest, poly[k].y);
   const float descent = poly[first].y - lowest;
   g.descent = descent;
-  if (lowest < 0.05f && descent >= 0.30f) {
+  auto lowest_third = [&] {
     for (size_t i = 0; i < g.nodes.size(); ++i)
-      if (canon(r, g.nodes[i].back()).y - lowest < descent / 3.0f) {
-        g.ankle = static_cast<int>(i);
-        g.ankle_arc = a[index_of(g.nodes[i].back())];
-        break;
-      }
+      if (canon(r, g.nodes[i].back()).y - lowest < descent / 3.0f) return static_cast<int>(i);
+    return -1;
+  };
+  if (descent >= 0.30f && lowest < kLegFootFraction * descent) g.foot = lowest_third();
+  if (lowest < 0.05f && descent >= 0.30f) {
+    g.ankle = lowest_third();
+    if (g.ankle >= 0) g.ankle_arc = a[index_of(g.nodes[static_cast<size_t>(g.ankle)].back())];
     // Knee: the first node below the chain's first joint by at least a fifth of the descent, before
     // the ankle (a reverse-jointed or digitigrade leg has a hock after it: George, the animals).
     for (int i = 0; i < g.ankle; ++i) {
@@ -405,28 +418,7 @@ RetargetPlan compile(const Rig& source, const Rig& target, const ChainMapping& m
         plan.post[j] = glm::normalize(Minv * A * rotation_of(ts.bind_world[j]));
       }
     }
-    if (jp.target_ankle >= 0) {
-      // Grounding measures the ankle (and a virtual end that stands for the foot), each from its rest
-      // height above the lowest rest joint; contacts are found for the ankle and every joint below it.
-      auto add = [](const Skeleton& s, const glm::vec3& up, int j, std::vector<int>& out, std::vector<float>* rest) {
-        if (std::find(out.begin(), out.end(), j) != out.end()) return;
-        out.push_back(j);
-        if (rest) rest->push_back(glm::dot(world_pos(s, j), up) - lowest_rest(s, up));
-      };
-      const int target_ankle = jp.target_nodes[static_cast<size_t>(jp.target_ankle)].back();
-      const int source_ankle = jp.source_nodes[static_cast<size_t>(jp.source_node[static_cast<size_t>(jp.target_ankle)])].back();
-      const glm::vec3 tup = glm::normalize(target.frame.up), sup = glm::normalize(source.frame.up);
-      add(ts, tup, target_ankle, plan.target_feet, &plan.target_foot_rest);
-      if (tc.virtual_end >= 0) add(ts, tup, tc.virtual_end, plan.target_feet, &plan.target_foot_rest);
-      add(ss, sup, source_ankle, plan.source_feet, &plan.source_foot_rest);
-      if (sc.virtual_end >= 0) add(ss, sup, sc.virtual_end, plan.source_feet, &plan.source_foot_rest);
-      for (int j = source_ankle; j < ss.joint_count(); ++j) {
-        bool inside = j == source_ankle;
-        for (int p = ss.parents[j]; p >= 0 && !inside; p = ss.parents[p]) inside = p == source_ankle;
-        if (inside && !ss.end_site[j]) add(ss, sup, j, plan.source_contact_joints, nullptr);
-      }
-      if (sc.virtual_end >= 0) add(ss, sup, sc.virtual_end, plan.source_contact_joints, nullptr);
-    }
+    const ChainGeometry tg = chain_geometry(target, tc);
     // IK chain. A leg paired by its ankle solves for the ankle (the feet and toes below it keep their
     // imitated rotations): a chibi's large foot must not bend a human's knee to reach its toe.
     std::vector<int> nodes = tc.nodes();
@@ -458,13 +450,42 @@ RetargetPlan compile(const Rig& source, const Rig& target, const ChainMapping& m
       const float rel_s = sub_length / source.frame.height, rel_t = target_length / target.frame.height;
       ik.length_ratio = rel_s > 0.0f ? rel_t / rel_s : 1.0f;
       ik.virtual_end = nodes.back() == tc.virtual_end;
-      ik.leg = chain_geometry(target, tc).ankle >= 0;
+      ik.leg = tg.foot >= 0;
       ik.source_end_rest_height = glm::dot(world_pos(ss, ik.source_end), source.frame.up) - lowest_rest(ss, source.frame.up);
       ik.target_end_rest_height = glm::dot(world_pos(ts, nodes.back()), target.frame.up) - lowest_rest(ts, target.frame.up);
       plan.ik_joints.insert(plan.ik_joints.end(), nodes.begin(), nodes.end());
       plan.ik_chains.push_back(ik);
     }
   }
+  // The feet: each character's legs' foot nodes (an ankle, or an IK paw), matched or not, each with
+  // its rest height above the lowest rest joint; foot contact compares the lowest of each side's,
+  // so an unmatched leg (at rest) stands too. Contacts are found for the source's feet and every
+  // joint below them.
+  auto feet_of = [](const Rig& r, std::vector<int>& feet, std::vector<float>* rest, std::vector<int>* below) {
+    const Skeleton& s = *r.skeleton;
+    const glm::vec3 up = glm::normalize(r.frame.up);
+    auto add = [&](int j, std::vector<int>& out, std::vector<float>* heights) {
+      if (std::find(out.begin(), out.end(), j) != out.end()) return;
+      out.push_back(j);
+      if (heights) heights->push_back(glm::dot(world_pos(s, j), up) - lowest_rest(s, up));
+    };
+    for (size_t ci = 0; ci < r.armature.chains.size(); ++ci) {
+      const Chain& c = r.armature.chains[ci];
+      const ChainGeometry g = chain_geometry(r, c);
+      // Legs stand beside the midline (a tail that rests on the ground is no leg: the Apatosaurus's).
+      if (g.foot < 0 || chain_side(r, static_cast<int>(ci)) == 0) continue;
+      const int foot = g.nodes[static_cast<size_t>(g.foot)].back();
+      add(foot, feet, rest);
+      if (!below) continue;
+      for (int j = foot; j < s.joint_count(); ++j) {
+        bool inside = j == foot;
+        for (int p = s.parents[j]; p >= 0 && !inside; p = s.parents[p]) inside = p == foot;
+        if (inside && !s.end_site[j]) add(j, *below, nullptr);
+      }
+    }
+  };
+  feet_of(target, plan.target_feet, &plan.target_foot_rest, nullptr);
+  feet_of(source, plan.source_feet, &plan.source_foot_rest, &plan.source_contact_joints);
   for (int j = 0; j < nt; ++j)
     if (target.armature.control_attach[j] >= 0) {
       const int limb = target.armature.control_attach[j];

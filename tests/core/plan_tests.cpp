@@ -2,6 +2,7 @@
 // by validate(), and the entry points refusing what does not fit (Results, never a crash).
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <vector>
 
 #include "../loaded_rig.h"
@@ -156,6 +157,36 @@ TEST(Plan, CompilePlanReturnsAnErrorForAMappingThatDoesNotFit) {
   ASSERT_FALSE(plan.ok());
   EXPECT_EQ(plan.error().code(), ErrorCode::kInvalidArgument);
   EXPECT_NE(std::string(plan.error().what()).find("target chains"), std::string::npos);
+}
+
+// Every leg stands (foot contact), matched or not, bipeds and quadrupeds alike: the feet are each
+// leg's ankle or IK paw, never a tail that rests on the ground (the Apatosaurus's). Before the leg
+// rule measured a leg's lowest point against its own descent, no animal had a foot (IK paws stand
+// at 0.08-0.10 of height) and no creature pair was grounded.
+TEST(Plan, EveryLegOfEveryCharacterStands) {
+  const std::pair<const char*, std::vector<std::string>> characters[] = {
+      {"cesiumman/CesiumMan.gltf", {"leg_joint_L_3", "leg_joint_R_3"}},
+      {"rigify_human.glb", {"foot.L", "foot.R"}},
+      {"RobotExpressive.glb", {"Foot.L", "Foot.R"}},
+      {"kaykit_mannequin/manny_med_mod.gltf", {"foot.l", "foot.r"}},
+      {"Fox.glb", {"b_LeftHand_011", "b_RightHand_08", "b_LeftFoot01_017", "b_RightFoot01_021"}},
+      {"quaternius/Wolf.glb", {"IKFrontLeg.L", "IKFrontLeg.R", "IKBackLeg.L", "IKBackLeg.R"}},
+      {"quaternius/Horse.glb", {"IKFrontLeg.L", "IKFrontLeg.R", "IKBackLeg.L", "IKBackLeg.R"}},
+      {"quaternius/Stag.glb", {"IKFrontLeg.L", "IKFrontLeg.R", "IKBackLeg.L", "IKBackLeg.R"}},
+      {"quaternius/Apatosaurus.glb", {"FrontFoot.L", "FrontFoot.R", "BackFoot.L", "BackFoot.R"}},
+      {"quaternius/Trex.glb", {"BackFoot.L", "BackFoot.R"}},
+      {"quaternius/George.glb", {"FootBack.L", "FootBack.R"}},
+  };
+  for (const auto& [file, want] : characters) {
+    Compiled c = compile("cmu_01_01.bvh", file);
+    std::vector<std::string> feet;
+    for (int j : c.plan.target_feet) feet.push_back(c.target->character.skeleton.names[j]);
+    std::vector<std::string> sorted_want = want;
+    std::sort(feet.begin(), feet.end());
+    std::sort(sorted_want.begin(), sorted_want.end());
+    EXPECT_EQ(feet, sorted_want) << file;
+    EXPECT_TRUE(c.plan.root_rules.foot_contact) << file;
+  }
 }
 
 }  // namespace
