@@ -30,8 +30,15 @@ struct Armature {
   std::vector<std::uint8_t> control_bone;
   // Per joint: the limb joint an IK-style control joint follows rigidly, or -1.
   std::vector<int> control_attach;
+  // Per joint (or empty: none): the joint a limb is attached to in place of its parent, or -1. A limb
+  // whose parent is far away while a sibling sits next to it (thighs hanging from a root at the
+  // floor, beside the pelvis) hangs from that sibling for the chains, and retargeting moves it
+  // rigidly with that sibling: the long offset to the real parent is no bone (docs/method.md §2).
+  std::vector<int> attach_parent;
 
   int find_chain(const std::string& name) const;
+  // attach_parent[joint] when set, else the skeleton's parent.
+  int parent_of(const Skeleton& skeleton, int joint) const;
   // The chain that contains `joint` (virtual ends included), or -1.
   int chain_of(int joint) const;
 };

@@ -161,6 +161,14 @@ struct RetargetPlan {
     glm::mat4 rest_relative{1.0f};  // B_limb^-1 * B_joint
   };
   std::vector<Control> controls;
+  // Limbs attached across an offset that is no bone (Armature::attach_parent): after imitation,
+  // `joint` is moved, without turning, to where it sits at rest relative to `to` (its position
+  // `offset` in `to`'s rest frame), and its subtree with it.
+  struct Attachment {
+    int joint = 0, to = 0;
+    glm::vec3 offset{0.0f};
+  };
+  std::vector<Attachment> attachments;
 
   // Root motion and foot contact, resolved from RootMotionSettings by apply_settings().
   struct RootRules {

@@ -80,6 +80,9 @@ void run_inspect(const InspectOptions& o) {
                              {"parent", c.parent_chain >= 0 ? nlohmann::json(arm.chains[c.parent_chain].name) : nlohmann::json(nullptr)},
                              {"length", c.length}});
     j["pelvis"] = s.names[arm.pelvis];
+    j["attached"] = nlohmann::json::object();  // limb joint -> the joint it hangs from instead of its parent
+    for (size_t k = 0; k < arm.attach_parent.size(); ++k)
+      if (arm.attach_parent[k] >= 0) j["attached"][s.names[k]] = s.names[arm.attach_parent[k]];
     j["canonical"] = {{"up", {frame.up.x, frame.up.y, frame.up.z}},
                       {"forward", {frame.forward.x, frame.forward.y, frame.forward.z}},
                       {"left", {frame.left.x, frame.left.y, frame.left.z}},
@@ -119,6 +122,9 @@ void run_inspect(const InspectOptions& o) {
     std::printf("  %-24s |C| %8.4g  ", c.name.c_str(), c.length);
     for (const auto& name : chain_joints(c)) std::printf(" %s", name.c_str());
     if (c.virtual_end >= 0) std::printf("  (virtual end)");
+    if (arm.attach_parent.size() > static_cast<size_t>(c.joints[0]) && arm.attach_parent[c.joints[0]] >= 0)
+      std::printf("  (attached to %s: the offset to %s is no bone)", s.names[arm.attach_parent[c.joints[0]]].c_str(),
+                  s.names[s.parents[c.joints[0]]].c_str());
     std::printf("\n");
   }
   for (const auto& n : ch.notes) std::printf("note: %s\n", n.c_str());

@@ -20,6 +20,11 @@ int Armature::find_chain(const std::string& name) const {
   return -1;
 }
 
+int Armature::parent_of(const Skeleton& skeleton, int joint) const {
+  if (joint >= 0 && static_cast<size_t>(joint) < attach_parent.size() && attach_parent[joint] >= 0) return attach_parent[joint];
+  return skeleton.parents[joint];
+}
+
 int Armature::chain_of(int joint) const {
   for (size_t c = 0; c < chains.size(); ++c) {
     const Chain& ch = chains[c];
@@ -59,11 +64,16 @@ std::vector<std::uint8_t> find_control_bones(const Skeleton& s) {
 struct Walker {
   const Skeleton& s;
   const std::vector<std::uint8_t>& skipped;  // control bones, End Sites, control joints
+  const std::vector<int>* attach_parent = nullptr;  // limbs attached in place of their parent
 
   std::vector<int> effective_children(int j) const {
     std::vector<int> out;
+    const bool attached = attach_parent && !attach_parent->empty();
     for (int c : s.children(j))
-      if (!skipped[c]) out.push_back(c);
+      if (!skipped[c] && (!attached || (*attach_parent)[c] < 0)) out.push_back(c);
+    if (attached)
+      for (int c = 0; c < s.joint_count(); ++c)
+        if ((*attach_parent)[c] == j && !skipped[c]) out.push_back(c);
     return out;
   }
   // Root down to and including the first branching joint (or leaf).
@@ -79,6 +89,37 @@ struct Walker {
 
 float rest_distance(const Skeleton& s, int a, int b) {
   return glm::length(glm::vec3(s.bind_world[a][3]) - glm::vec3(s.bind_world[b][3]));
+}
+
+// Offsets that are not bones (docs/method.md §2): a joint that hangs from a ground-level parent (its
+// parent within a tenth of the height of the lowest joint) while standing a fifth of the height or
+// more above it, and that has a sibling less than half that far from it, hangs from the nearest such
+// sibling. The thighs of a rig whose root sits at the floor (rigify_human with its thighs under a new
+// root: 0.9 m from it, 0.1 m from the pelvis) hang from the pelvis. A parent inside the body (a
+// spine joint, a creature's body) never counts: there an offset is a bone, however long.
+std::vector<int> find_attachments(const Skeleton& s, const std::vector<std::uint8_t>& skipped) {
+  const int n = s.joint_count();
+  const float height = rest_height(s);
+  float lowest = 3.4e38f;
+  for (int j = 0; j < n; ++j)
+    if (!s.end_site[j]) lowest = std::min(lowest, s.bind_world[j][3].y);
+  std::vector<int> attach(n, -1);
+  if (height <= 0.0f) return attach;
+  for (int j = 0; j < n; ++j) {
+    const int p = s.parents[j];
+    if (p < 0 || skipped[j]) continue;
+    const float above = s.bind_world[j][3].y - s.bind_world[p][3].y;
+    if (s.bind_world[p][3].y - lowest > 0.1f * height || above < 0.2f * height) continue;
+    int best = -1;
+    float nearest = 0.5f * rest_distance(s, j, p);
+    for (int q : s.children(p))
+      if (q != j && !skipped[q] && rest_distance(s, j, q) < nearest) nearest = rest_distance(s, j, q), best = q;
+    attach[j] = best;
+  }
+  // A sibling that is attached itself is no place to hang from.
+  for (int j = 0; j < n; ++j)
+    if (attach[j] >= 0 && attach[attach[j]] >= 0) attach[j] = -1;
+  return attach;
 }
 
 // IK-style control joints: children of root-chain joints (leaves, or with a short tail such as a toe) whose distance to one joint of another
@@ -203,9 +244,9 @@ void finalize(const Skeleton& s, Armature& arm, const std::string& source) {
     }
   }
   for (Chain& c : arm.chains) {
-    const int parent = s.parents[c.joints[0]];
+    const int parent = arm.parent_of(s, c.joints[0]);
     c.parent_chain = -1;
-    for (int p = parent; p >= 0 && c.parent_chain < 0; p = s.parents[p]) c.parent_chain = owner[p];
+    for (int p = parent; p >= 0 && c.parent_chain < 0; p = arm.parent_of(s, p)) c.parent_chain = owner[p];
     const std::vector<int> nodes = c.nodes();
     c.length = 0.0f;
     for (size_t k = 1; k < nodes.size(); ++k) c.length += rest_distance(s, nodes[k - 1], nodes[k]);
@@ -254,7 +295,9 @@ Armature build(const Character& ch, const ArmatureOptions& opt) {
       if (Walker{s, skipped}.root_chain() == before) break;
     }
   }
-  const Walker walk{s, skipped};
+  arm.attach_parent = find_attachments(s, skipped);
+  if (std::none_of(arm.attach_parent.begin(), arm.attach_parent.end(), [](int a) { return a >= 0; })) arm.attach_parent.clear();
+  const Walker walk{s, skipped, &arm.attach_parent};
 
   if (!opt.edits.chains.empty()) {
     for (const auto& hand : opt.edits.chains) {

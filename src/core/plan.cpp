@@ -79,6 +79,10 @@ struct ChainGeometry {
 // under 0.05 of height): anchoring the animals' legs at knee and ankle paired the Fox's elbow with
 // the Wolf's (Fox Run -> Wolf 3.3 -> 12.6 deg mean).
 constexpr float kLegFootFraction = 0.25f;
+// Joint pairing's leg: its lowest point under 0.05 of height, or under this fraction of its descent
+// (a leg 15 % longer than rigify_human's stands its ankle at 0.0505 of its height; the animals'
+// paws, at 0.15 of their legs' descent, stay out).
+constexpr float kPairingFootFraction = 0.1f;
 
 // docs/method.md §4 item 3: the polyline (branch point, chain joints, tip), bone midpoints, and the ankle.
 ChainGeometry chain_geometry(const Rig& r, const Chain& c) {
@@ -86,7 +90,7 @@ ChainGeometry chain_geometry(const Rig& r, const Chain& c) {
   g.nodes = collapse(r, c);
   std::vector<glm::vec3> poly;
   std::vector<int> joint_at;  // polyline point -> joint (-1 for branch point / tip)
-  const int parent = r.skeleton->parents[c.joints[0]];
+  const int parent = r.armature.parent_of(*r.skeleton, c.joints[0]);  // an attached limb: where it hangs
   if (parent >= 0) poly.push_back(canon(r, parent)), joint_at.push_back(-1);
   for (int j : c.nodes()) poly.push_back(canon(r, j)), joint_at.push_back(j);
   if (c.virtual_end < 0) {
@@ -141,7 +145,7 @@ ChainGeometry chain_geometry(const Rig& r, const Chain& c) {
     return -1;
   };
   if (descent >= 0.30f && lowest < kLegFootFraction * descent) g.foot = lowest_third();
-  if (lowest < 0.05f && descent >= 0.30f) {
+  if (lowest < std::max(0.05f, kPairingFootFraction * descent) && descent >= 0.30f) {
     g.ankle = lowest_third();
     if (g.ankle >= 0) g.ankle_arc = a[index_of(g.nodes[static_cast<size_t>(g.ankle)].back())];
     // Knee: the first node below the chain's first joint by at least a fifth of the descent, before
@@ -486,6 +490,9 @@ RetargetPlan compile(const Rig& source, const Rig& target, const ChainMapping& m
   };
   feet_of(target, plan.target_feet, &plan.target_foot_rest, nullptr);
   feet_of(source, plan.source_feet, &plan.source_foot_rest, &plan.source_contact_joints);
+  for (int j = 0; j < nt && static_cast<size_t>(j) < target.armature.attach_parent.size(); ++j)
+    if (const int to = target.armature.attach_parent[j]; to >= 0)
+      plan.attachments.push_back({j, to, glm::vec3(glm::inverse(ts.bind_world[to]) * ts.bind_world[j][3])});
   for (int j = 0; j < nt; ++j)
     if (target.armature.control_attach[j] >= 0) {
       const int limb = target.armature.control_attach[j];
@@ -594,6 +601,7 @@ RetargetPlan compile(const Rig& source, const Rig& target, const ChainMapping& m
     for (int j : plan.target_feet) use(j);
     for (int j : plan.ik_joints) use(j);
     for (const auto& c : plan.controls) use(c.joint), use(c.limb);
+    for (const auto& a : plan.attachments) use(a.joint), use(a.to);
     for (int j = nt - 1; j >= 0; --j)
       if (plan.target_world_late[j] && plan.target_parents[j] >= 0) plan.target_world_late[plan.target_parents[j]] = 1;
   }
@@ -693,6 +701,10 @@ Status validate(const RetargetPlan& p) {
     if (!in(j, nt)) return bad("IK joint out of range");
   for (const auto& c : p.controls)
     if (!in(c.joint, nt) || !in(c.limb, nt)) return bad("control joint out of range");
+  for (const auto& a : p.attachments)
+    if (!in(a.joint, nt) || !in(a.to, nt) || a.joint == a.to) return bad("attached joint out of range");
+  for (int j : p.source_contact_joints)
+    if (!in(j, ns)) return bad("source contact joint out of range");
   if (p.source_foot_rest.size() != p.source_feet.size() || p.target_foot_rest.size() != p.target_feet.size())
     return bad("foot rest heights do not match the feet");
   for (int j : p.source_feet)

@@ -471,8 +471,14 @@ void finish_frame(const RetargetPlan& plan, bool contact, const glm::mat4* sw, c
     t.update(j, pw);
     refresh_below(plan, t, j);
   };
-  // Control joints follow their limbs (before the feet are measured: the robot's feet are controls).
+  // Attached limbs move with the joint they hang from, then control joints follow their limbs (before
+  // the feet are measured: the robot's feet are controls).
   auto follow_controls = [&] {
+    for (const auto& a : plan.attachments) {
+      const glm::mat4& pw = parent_world(plan, tw, a.joint);
+      out[a.joint].translation = glm::vec3(glm::inverse(pw) * (tw[a.to] * glm::vec4(a.offset, 1.0f)));
+      set_local(a.joint, pw);
+    }
     for (const auto& c : plan.controls) {
       const glm::mat4 want = tw[c.limb] * c.rest_relative;
       const glm::mat4& pw = parent_world(plan, tw, c.joint);
@@ -499,6 +505,7 @@ void finish_frame(const RetargetPlan& plan, bool contact, const glm::mat4* sw, c
     refresh_translations_below(plan, t, pj);
   };
   if (contact) ground_feet();
+  else if (!plan.attachments.empty()) follow_controls();
   // Chain-goal scaling and IK, chains in hierarchy order.
   for (size_t ci = 0; ci < plan.ik_chains.size(); ++ci) {
     const RetargetPlan::IkChain& chain = plan.ik_chains[ci];
@@ -675,7 +682,8 @@ void evaluate_frames(const RetargetPlan& plan, const Transform* const source[kLa
     if (plan.target_rotation_used[j]) store_quat(l.inverse_rotation + j * kQuatFloats, inverse(rotations(target_world(j))));
   }
 
-  const bool controls = !plan.controls.empty();
+  // Control joints and attached limbs follow other joints, frame by frame (finish_frame).
+  const bool controls = !plan.controls.empty() || !plan.attachments.empty();
   bool ik = false;
   for (const auto& chain : plan.ik_chains) ik = ik || chain.solve;
   const bool contact = plan.root_rules.foot_contact;

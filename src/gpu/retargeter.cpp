@@ -312,6 +312,8 @@ struct VulkanRetargeter::Impl {
     const int index = static_cast<int>(plans.size());
 
     // What the kernel cannot run: the plan's resolved settings say which chains solve, and how.
+    if (!plan.attachments.empty() && rec.reason.empty())
+      rec.reason = "the target has limbs attached across an offset that is no bone (the GPU kernel does not move them yet)";
     if ((plan.source_joints > kMaxJoints || plan.target_joints > kMaxJoints) && rec.reason.empty())
       rec.reason = "the characters have " + std::to_string(plan.source_joints) + " and " + std::to_string(plan.target_joints) +
                    " joints; the GPU kernel holds at most " + std::to_string(kMaxJoints) + " per character";
