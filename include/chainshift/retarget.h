@@ -8,6 +8,7 @@
 #include <map>
 #include <optional>
 #include <span>
+#include <cstdint>
 #include <string>
 #include <vector>
 
@@ -84,6 +85,9 @@ struct JointPairing {
   std::vector<std::vector<int>> source_nodes;
   std::vector<int> source_node;                // per target node: index into source_nodes
   int target_ankle = -1, source_ankle = -1;    // node indices when both chains are legs
+  // Per target node: 0 when it is left undriven (keeps its rest local transform): a clavicle of an
+  // arm whose source has none (the source's first node is already its shoulder).
+  std::vector<std::uint8_t> driven;
 };
 
 JointPairing pair_joints(const Rig& source, int source_chain, const Rig& target, int target_chain);

@@ -242,6 +242,13 @@ JointPairing pair_joints(const Rig& source, int source_chain, const Rig& target,
     p.source_node[i] = static_cast<int>(pick);
     limit = pick + 1;
   }
+  // An arm's nodes before its shoulder (a clavicle) have nothing to imitate when the source's arm
+  // starts at its shoulder (KayKit's): driven by the upper arm, the clavicle would lift the shoulder
+  // with every swing of the arm (KayKit Walking_A onto rigify_human: shoulder line 22 deg off).
+  p.driven.assign(T, 1);
+  if (limbs)
+    for (size_t i = 0; i < T; ++i)
+      if (xt[i] < 1.0f && xs[static_cast<size_t>(p.source_node[i])] >= 1.0f) p.driven[i] = 0;
   return p;
 }
 
@@ -397,6 +404,7 @@ RetargetPlan compile(const Rig& source, const Rig& target, const ChainMapping& m
     const JointPairing jp = pair_joints(source, pair.source_chain, target, pair.target_chain);
     const size_t T = jp.target_nodes.size();
     for (size_t i = 0; i < T; ++i) {
+      if (!jp.driven[i]) continue;
       const auto& src_node = jp.source_nodes[jp.source_node[i]];
       const int d = src_node.back();
       int chord = -1;

@@ -230,7 +230,8 @@ std::vector<std::pair<std::string, std::string>> pairing_names(const Loaded& s, 
   std::vector<std::pair<std::string, std::string>> out;
   for (size_t i = 0; i < jp.target_nodes.size(); ++i)
     for (int j : jp.target_nodes[i])
-      out.emplace_back(t.character.skeleton.names[j], s.character.skeleton.names[jp.source_nodes[jp.source_node[i]].back()]);
+      out.emplace_back(t.character.skeleton.names[j],
+                       jp.driven[i] ? s.character.skeleton.names[jp.source_nodes[jp.source_node[i]].back()] : "-");
   return out;
 }
 
@@ -244,6 +245,10 @@ TEST(JointIndexing, RealTopologies) {
   // An arm with a clavicle onto one without; KayKit's extra wrist -> hand joint follows the hand.
   EXPECT_EQ(pairing_names(*cmu, "LeftShoulder", *kaykit, "upperarm.l"),
             (Pairs{{"upperarm.l", "LeftArm"}, {"lowerarm.l", "LeftForeArm"}, {"wrist.l", "LeftHand"}, {"hand.l", "LeftHand"}}));
+  // The other way: the clavicle has nothing to imitate ("-": it keeps its rest pose), the arm starts at the shoulder.
+  const auto kaykit_clips = load("KayKit_Rig_Medium_MovementBasic.glb");
+  EXPECT_EQ(pairing_names(*kaykit_clips, "upperarm.l", *rigify, "shoulder.L"),
+            (Pairs{{"shoulder.L", "-"}, {"upper_arm.L", "upperarm.l"}, {"forearm.L", "lowerarm.l"}, {"hand.L", "wrist.l"}}));
   // A leg that ends at the toe onto one that ends at the ankle (rigify's foot branches into toe and heel).
   EXPECT_EQ(pairing_names(*cmu, "LHipJoint", *rigify, "thigh.L"),
             (Pairs{{"thigh.L", "LeftUpLeg"}, {"shin.L", "LeftLeg"}, {"foot.L", "LeftFoot"}}));
