@@ -235,6 +235,15 @@ Result<DenseClip> retarget_clip(const RetargetPlan& plan, const DenseClip& sourc
 // a contact.
 bool plants(const RetargetPlan& plan, const std::vector<FootContact>& contacts);
 
+// The planting table retarget_clip uses with `contacts` (the GPU backend uploads it): per frame f
+// and IK chain c (plan.ik_chains order), entry [f * ik_chains.size() + c] is (landing point, w): the
+// point in the target's world where the chain's end stays during a contact of its source end, and
+// the weight in [0, 1] by which its goal moves there horizontally (0: not planted this frame;
+// chains without `plant` are 0 throughout). Contacts outside the clip's frames, and those whose
+// source foot slides further than 0.1 of the source's height, are left out. `source` must fit the
+// plan (the checks of retarget_clip); frames x chains entries.
+std::vector<glm::vec4> plant_targets(const RetargetPlan& plan, const DenseClip& source, const std::vector<FootContact>& contacts);
+
 // The source floor for a clip under FloorMode::kClip: the 5th percentile of its lowest joint.
 float clip_floor(const Skeleton& source, const Clip& clip, const glm::vec3& up);
 

@@ -782,10 +782,12 @@ namespace {
 // slide by 0.001-0.042 in cmu_01_01's contacts, KayKit's in-place Walking_A stance feet by 0.19-0.31.
 constexpr float kPlantMaxSlide = 0.1f;
 
-// Per frame and IK chain: (landing point, weight). A contact of a planting chain's source end lands
-// where the unplanted evaluation puts the chain's end at the contact's first frame; the weight rises
-// over blend_frames frames after it and falls over those before its last frame.
-std::vector<glm::vec4> plant_table(const RetargetPlan& plan, const DenseClip& source, const std::vector<FootContact>& contacts) {
+}  // namespace
+
+// A contact of a planting chain's source end lands where the unplanted evaluation puts the chain's
+// end at the contact's first frame; the weight rises over blend_frames frames after it and falls
+// over those before its last frame.
+std::vector<glm::vec4> plant_targets(const RetargetPlan& plan, const DenseClip& source, const std::vector<FootContact>& contacts) {
   const size_t nc = plan.ik_chains.size();
   std::vector<glm::vec4> table(static_cast<size_t>(source.frames) * nc, glm::vec4(0.0f));
   FrameScratch scratch;
@@ -826,8 +828,6 @@ std::vector<glm::vec4> plant_table(const RetargetPlan& plan, const DenseClip& so
   return table;
 }
 
-}  // namespace
-
 Result<DenseClip> retarget_clip(const RetargetPlan& plan, const DenseClip& source, int threads,
                                 const std::vector<FootContact>* contacts) {
   if (Status valid = validate(plan); !valid) return valid.error();
@@ -846,7 +846,7 @@ Result<DenseClip> retarget_clip(const RetargetPlan& plan, const DenseClip& sourc
   out.local.resize(static_cast<size_t>(out.frames) * out.joints);
   out.ancestor_world.assign(out.frames, plan.target_ancestor[0]);
   std::vector<glm::vec4> plant;
-  if (contacts && plants(plan, *contacts)) plant = plant_table(plan, source, *contacts);
+  if (contacts && plants(plan, *contacts)) plant = plant_targets(plan, source, *contacts);
   const size_t nc = plan.ik_chains.size();
   int workers = threads > 0 ? threads : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
   workers = std::max(1, std::min(workers, out.frames / 16 + 1));
