@@ -1,6 +1,6 @@
 // The per-frame routine of docs/method.md §6 (src/core/retarget.cpp, retarget_frame) for one (job, frame)
 // per invocation: source FK, root transfer, imitation with target FK, foot contact, chain-goal
-// scaling, FABRIK with minimal-swing rotation recovery, control joints, target local T/R/S.
+// scaling, planting, FABRIK with minimal-swing rotation recovery, control joints, target local T/R/S.
 //
 // Every operation mirrors the CPU reference in the same order and float32 precision: quaternion
 // extraction is glm::quat_cast's branch order, products are parenthesised as in the C++ code.
@@ -30,6 +30,8 @@ layout(std430, set = 0, binding = 3) readonly buffer SourceLocal { vec4 source_l
 layout(std430, set = 0, binding = 4) readonly buffer SourceAncestor { mat4 source_ancestor[]; };
 // Target local T, R, S per joint per frame: three vec4 each.
 layout(std430, set = 0, binding = 5) writeonly buffer TargetLocal { vec4 out_local[]; };
+// Planting: per job frame and packed IK chain, (landing point, weight) (plan_layout.h).
+layout(std430, set = 0, binding = 6) readonly buffer Plant { vec4 plant[]; };
 
 layout(push_constant) uniform Push {
   int job_count;
@@ -357,9 +359,9 @@ void main() {
     const ivec4 cb = plan_i[chain_i + CS_CHAIN_I_SLOTS * ci + 1];  // virtual-end control, iterations, anchor, solve
     if (cb.w == 0) continue;
     solved = true;
-    // Contact-anchored goals are the imitated end itself unless planted; the kernel does not plant
-    // (planted clips run on the CPU), so the chain keeps its imitated pose.
-    if (cb.z == CS_ANCHOR_CONTACT) continue;
+    const vec4 planted = job2.z == CS_NO_PLANT ? vec4(0.0) : plant[job2.z + frame * chain_count + ci];
+    // A contact-anchored goal is the imitated end itself: unplanted, the chain keeps its imitated pose.
+    if (cb.z == CS_ANCHOR_CONTACT && planted.w <= 0.0) continue;
     const vec4 fa = plan_f[chain_f + CS_CHAIN_F_SLOTS * ci];       // length ratio, source end rest height, target end rest height, d
     const vec4 fb = plan_f[chain_f + CS_CHAIN_F_SLOTS * ci + 1];   // tolerance
     const int first = ca.x, n = ca.y;
@@ -375,7 +377,10 @@ void main() {
     const vec3 ts = pos_of(sw_get(ca.w)), rs = pos_of(sw_get(ca.z));
     const float k = 1.0 + fa.w * (fa.x - 1.0);
     vec3 goal;
-    if (anchor == CS_ANCHOR_WORLD) {
+    if (anchor == CS_ANCHOR_CONTACT) {
+      goal = virtual_limb >= 0 ? affine_mul(target_world(virtual_limb), virtual_rest_relative)[3].xyz
+                               : pos_of(target_world(packed_int(ik_joint_i, first + n - 1)));
+    } else if (anchor == CS_ANCHOR_WORLD) {
       const vec3 world_goal = target_origin + (qrot(M, ts - source_origin)) * height_ratio;
       goal = rt + (world_goal - rt) * k;
     } else {
@@ -385,6 +390,12 @@ void main() {
         const float above = fa.z + source_above * pelvis_ratio * vertical_scale;
         goal += target_up * (target_floor + above - dot(goal, target_up));
       }
+    }
+    // Planting: the goal moves toward where the foot landed, horizontally, by the plant's weight.
+    if (planted.w > 0.0) {
+      vec3 landed = planted.xyz;
+      landed += target_up * (dot(goal, target_up) - dot(landed, target_up));
+      goal += (landed - goal) * planted.w;
     }
     for (int q = 0; q < n; ++q) {
       const int jq = packed_int(ik_joint_i, first + q);

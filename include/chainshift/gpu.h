@@ -6,10 +6,11 @@
 //       add_plan(plan) uploads the plan tables once --> run(jobs) --> one DenseClip per job,
 //       equal to retarget_clip() on the same frames (1e-4 of height, 1e-3 rad; float32 on both).
 //
-// What runs on the GPU: the whole per-frame routine of retarget_frame() (source FK, root transfer,
+// What runs on the GPU: the whole per-frame routine of retarget_clip() (source FK, root transfer,
 // imitation with chords, same-rig translation offsets, target FK, foot contact, chain-goal scaling
-// with every anchor and d, FABRIK with minimal-swing rotation recovery, control joints), one shader
-// invocation per (job, frame). A plan whose IK chains use CCD or Jacobian DLS (or that exceeds the
+// with every anchor and d, planting, FABRIK with minimal-swing rotation recovery, control joints),
+// one shader invocation per (job, frame). Planting's landing points (plant_targets) are found on
+// the host, one frame evaluation per contact, and uploaded with the job. A plan whose IK chains use CCD or Jacobian DLS (or that exceeds the
 // shader's limits) runs on the CPU instead, and the retargeter says so through its log and notes.
 #pragma once
 
@@ -102,12 +103,16 @@ class Context {
 
 // One unit of work: frames [first_frame, first_frame + frame_count) of a dense source clip retargeted
 // through plan `plan` (an add_plan index). frame_count < 0 means "to the clip's end". `source` must
-// have plan.source_joints joints and stay alive during run().
+// have plan.source_joints joints and stay alive during run(). `contacts` (may be null): the source
+// clip's foot contacts (detect_contacts on the whole clip, as retarget_clip takes them); the chains
+// with `plant` hold their feet where they landed, as retarget_clip does, on the GPU and in a CPU
+// fallback alike. Alive during run() (or until collect()).
 struct Job {
   int plan = 0;
   const DenseClip* source = nullptr;
   int first_frame = 0;
   int frame_count = -1;
+  const std::vector<FootContact>* contacts = nullptr;
 };
 
 // A range of the host's storage buffer (created on the context's device with

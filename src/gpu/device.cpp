@@ -32,39 +32,21 @@ class GpuDevice final : public Device {
     if (Status s = retargeter_->clear_plans(); !s) return s.error();
     std::vector<Job> jobs;
     jobs.reserve(work.size());
-    std::vector<size_t> planted;  // work items that plant feet: the kernel has no planting yet
-    std::vector<DenseClip> planted_out;
-    for (size_t k = 0; k < work.size(); ++k) {
-      const DeviceWork& w = work[k];
+    for (const DeviceWork& w : work) {
       if (!w.plan || !w.frames) return Error("Device::run: a work item without a plan or frames", ErrorCode::kInvalidArgument);
       Result<int> plan = retargeter_->add_plan(*w.plan);
       if (!plan) return plan.error();
       Job j;
       j.plan = plan.value();
       j.source = w.frames;
-      auto note = [&](const std::string& n) {
+      j.contacts = w.contacts;  // planted on the GPU, as retarget_clip plants them
+      if (!retargeter_->on_gpu(j.plan)) {
+        const std::string n = "clips run on the CPU instead of the GPU where " + retargeter_->fallback_reason(j.plan);
         if (notes && std::find(notes->begin(), notes->end(), n) == notes->end()) notes->push_back(n);
-      };
-      if (!retargeter_->on_gpu(j.plan)) note("clips run on the CPU instead of the GPU where " + retargeter_->fallback_reason(j.plan));
-      if (w.contacts && plants(*w.plan, *w.contacts)) {
-        note("clips run on the CPU instead of the GPU where feet are planted (the GPU kernel does not plant feet yet)");
-        Result<DenseClip> clip = retarget_clip(*w.plan, *w.frames, 0, w.contacts);
-        if (!clip) return clip.error();
-        planted.push_back(k);
-        planted_out.push_back(std::move(clip).value());
-        continue;
       }
       jobs.push_back(j);
     }
-    Result<std::vector<DenseClip>> ran = retargeter_->run(jobs);
-    if (!ran || planted.empty()) return ran;
-    // Both in work order.
-    std::vector<DenseClip> out;
-    out.reserve(work.size());
-    size_t g = 0, p = 0;
-    for (size_t k = 0; k < work.size(); ++k)
-      out.push_back(p < planted.size() && planted[p] == k ? std::move(planted_out[p++]) : std::move(ran.value()[g++]));
-    return out;
+    return retargeter_->run(jobs);
   }
 
  private:

@@ -25,7 +25,7 @@ namespace {
 constexpr int kMaxChainNodes = CS_MAX_CHAIN_NODES;  // the kernel's private arrays (plan_layout.h)
 constexpr int kMaxJoints = CS_MAX_JOINTS;           // per character
 constexpr long long kLoopBudget = 16384;    // loop iterations per invocation; lavapipe stops at 65535
-constexpr int kBindings = 6;
+constexpr int kBindings = 7;
 constexpr VkDeviceSize kTransformBytes = CS_TRANSFORM_SLOTS * sizeof(glm::vec4);
 
 using Clock = std::chrono::steady_clock;
@@ -96,7 +96,7 @@ struct VulkanRetargeter::Impl {
   FenceHandle fence;
   bool in_flight = false;  // submitted and not yet waited for
 
-  // Bindings 0..5: plan_f, plan_i, jobs, source local, source ancestor, target local.
+  // Bindings 0..6: plan_f, plan_i, jobs, source local, source ancestor, target local, plant table.
   GrowingBuffer buffers[kBindings];
   bool descriptors_dirty = true;
 
@@ -397,6 +397,7 @@ struct VulkanRetargeter::Impl {
   struct Resolved {
     int plan, first, count;
     const DenseClip* source;
+    const std::vector<FootContact>* contacts;  // null when they plant nothing on this plan
   };
 
   DenseClip output_for(const Resolved& r) const {
@@ -413,6 +414,14 @@ struct VulkanRetargeter::Impl {
   void run_cpu(const Resolved& r, DenseClip& out) const {
     const PlanRecord& rec = plans[r.plan];
     const int nt = rec.plan.target_joints;
+    if (r.contacts) {
+      // A landing point comes from a contact's first frame, which may lie before the job's frames:
+      // the whole clip, then the job's part of it.
+      DenseClip all = retarget_clip(rec.plan, *r.source, 0, r.contacts).take();  // plan and clip checked by add_plan, make_batch
+      std::copy(all.local.begin() + static_cast<ptrdiff_t>(r.first) * nt, all.local.begin() + static_cast<ptrdiff_t>(r.first + r.count) * nt,
+                out.local.begin());
+      return;
+    }
     int workers = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
     workers = std::max(1, std::min(workers, r.count / 16 + 1));
     auto work = [&](int w) {
@@ -465,7 +474,8 @@ struct VulkanRetargeter::Impl {
       if (count > s.frames - j.first_frame)
         throw Error(where + "frames [" + std::to_string(j.first_frame) + ", " +
                     std::to_string(static_cast<long long>(j.first_frame) + count) + ") outside the clip's " + std::to_string(s.frames));
-      resolved.push_back({j.plan, j.first_frame, count, j.source});
+      const bool planted = j.contacts && plants(p, *j.contacts);
+      resolved.push_back({j.plan, j.first_frame, count, j.source, planted ? j.contacts : nullptr});
     }
     batch.out.resize(resolved.size());
     for (size_t k = 0; k < resolved.size(); ++k) batch.out[k] = output_for(resolved[k]);
@@ -486,24 +496,29 @@ struct VulkanRetargeter::Impl {
     // Submissions: as many GPU jobs per submission as the buffer limits allow.
     const VkDeviceSize limit = std::min<VkDeviceSize>(ctx.properties().limits.maxStorageBufferRange, VkDeviceSize{1} << 30);
     // The bytes counted are the bytes stage_chunk() uploads: each job's own source frames and
-    // ancestors, and its outputs.
-    VkDeviceSize src_bytes = 0, anc_bytes = 0, out_bytes = 0;
+    // ancestors, its plant table, and its outputs.
+    VkDeviceSize src_bytes = 0, anc_bytes = 0, out_bytes = 0, plant_bytes = 0;
     for (size_t k : gpu_jobs) {
       const Resolved& r = resolved[k];
+      const RetargetPlan& plan = plans[r.plan].plan;
       const VkDeviceSize s = static_cast<VkDeviceSize>(r.count) * r.source->joints * kTransformBytes;
       const VkDeviceSize a = static_cast<VkDeviceSize>(r.count) * sizeof(glm::mat4);
-      const VkDeviceSize o = static_cast<VkDeviceSize>(r.count) * plans[r.plan].plan.target_joints * kTransformBytes;
-      if (s > limit || a > limit || o > limit)
-        throw Error("job " + std::to_string(k) + ": " + std::to_string(std::max({s, a, o})) +
+      const VkDeviceSize o = static_cast<VkDeviceSize>(r.count) * plan.target_joints * kTransformBytes;
+      VkDeviceSize p = 0;
+      if (r.contacts)
+        for (const auto& chain : plan.ik_chains) p += chain.solve ? static_cast<VkDeviceSize>(r.count) * sizeof(glm::vec4) : 0;
+      if (s > limit || a > limit || o > limit || p > limit)
+        throw Error("job " + std::to_string(k) + ": " + std::to_string(std::max({s, a, o, p})) +
                     " bytes of frames exceed the device's storage buffer range; split the job");
-      if (batch.chunks.empty() || src_bytes + s > limit || anc_bytes + a > limit || out_bytes + o > limit) {
+      if (batch.chunks.empty() || src_bytes + s > limit || anc_bytes + a > limit || out_bytes + o > limit || plant_bytes + p > limit) {
         batch.chunks.emplace_back();
-        src_bytes = anc_bytes = out_bytes = 0;
+        src_bytes = anc_bytes = out_bytes = plant_bytes = 0;
       }
       batch.chunks.back().push_back(k);
       src_bytes += s;
       anc_bytes += a;
       out_bytes += o;
+      plant_bytes += p;
     }
     return batch;
   }
@@ -637,6 +652,21 @@ struct VulkanRetargeter::Impl {
       src_transforms += static_cast<VkDeviceSize>(r.count) * r.source->joints;
       anc_count += static_cast<VkDeviceSize>(r.count);
     }
+    // Each planting job's table: its frames' rows of plant_targets(), the chains the plan packs.
+    std::vector<glm::vec4> plant;
+    std::vector<int> plant_base(chunk.size(), CS_NO_PLANT);
+    for (size_t c = 0; c < chunk.size(); ++c) {
+      const Resolved& r = resolved[chunk[c]];
+      if (!r.contacts) continue;
+      const RetargetPlan& p = plans[r.plan].plan;
+      const std::vector<glm::vec4> table = plant_targets(p, *r.source, *r.contacts);
+      const size_t nc = p.ik_chains.size();
+      if (plant.size() > 0x7fffffff - static_cast<size_t>(r.count) * nc) throw Error("batch too large for 32-bit shader indices; split it");
+      plant_base[c] = static_cast<int>(plant.size());
+      for (int f = r.first; f < r.first + r.count; ++f)
+        for (size_t ci = 0; ci < nc; ++ci)
+          if (p.ik_chains[ci].solve) plant.push_back(table[static_cast<size_t>(f) * nc + ci]);  // pack_plan's chains
+    }
     out_base.clear();
     VkDeviceSize out_transforms = 0;
     long long groups = 0;
@@ -648,7 +678,7 @@ struct VulkanRetargeter::Impl {
       if (src > 0x7fffffff / CS_TRANSFORM_SLOTS || out_transforms > 0x7fffffff / CS_TRANSFORM_SLOTS || groups + r.count > 0x7fffffff)
         throw Error("batch too large for 32-bit shader indices; split it");
       job_table.push_back(glm::ivec4(rec.header, static_cast<int>(src), static_cast<int>(out_transforms), static_cast<int>(groups)));
-      job_table.push_back(glm::ivec4(r.count, static_cast<int>(anc), 0, 0));
+      job_table.push_back(glm::ivec4(r.count, static_cast<int>(anc), plant_base[c], 0));
       out_base.push_back(out_transforms);
       out_transforms += static_cast<VkDeviceSize>(r.count) * rec.plan.target_joints;
       groups += (r.count + workgroup_size - 1) / workgroup_size;  // a workgroup holds frames of one job only
@@ -662,6 +692,7 @@ struct VulkanRetargeter::Impl {
     reserve(3, src_transforms * kTransformBytes);
     reserve(4, anc_count * sizeof(glm::mat4));
     if (!host_output) reserve(5, out_transforms * kTransformBytes);  // else the outputs go to the host's buffer
+    reserve(6, plant.size() * sizeof(glm::vec4));
     if (descriptors_dirty) write_descriptors();
 
     std::memcpy(buffers[2].buffer.data(), job_table.data(), job_table.size() * sizeof(glm::ivec4));
@@ -682,6 +713,10 @@ struct VulkanRetargeter::Impl {
     }
     buffers[3].buffer.flush(0, src_transforms * kTransformBytes);
     buffers[4].buffer.flush(0, anc_count * sizeof(glm::mat4));
+    if (!plant.empty()) {
+      std::memcpy(buffers[6].buffer.data(), plant.data(), plant.size() * sizeof(glm::vec4));
+      buffers[6].buffer.flush(0, plant.size() * sizeof(glm::vec4));
+    }
 
     std::vector<Push> passes;
     for (long long first = 0; first < groups; first += per_pass) {

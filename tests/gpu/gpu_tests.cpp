@@ -24,6 +24,7 @@
 #include "../loaded_rig.h"
 #include "../retarget_util.h"
 #include "../test_util.h"
+#include "chainshift/device.h"
 #include "chainshift/gpu.h"
 #include "chainshift/io.h"
 #include "chainshift/retarget.h"
@@ -608,6 +609,135 @@ TEST_F(Gpu, CcdAndJacobianChainsRunOnTheCpuAndSaySo) {
   off.defaults.ik = IkMode::kOff;
   off.defaults.solver = Solver::kCcd;
   EXPECT_TRUE(r.on_gpu(testing::add_with(r, plan, off)));
+}
+
+// ---- planting (issue 12): the kernel holds planted feet as retarget_clip does ----
+
+struct PlantCase {
+  std::string label;
+  const Loaded* target = nullptr;
+  ClipWork work;
+  DenseClip cpu;  // retarget_clip with the contacts
+};
+
+// The defaults, contacts from prepare_clip, the CPU reference planted.
+PlantCase plant_case(const std::string& source, const std::string& clip, const std::string& target) {
+  PlantCase c;
+  c.label = source + " -> " + target;
+  const Loaded& s = character(source, reference_for(source));
+  c.target = &character(target);
+  c.work = prepare_clip(s.rig, c.target->rig, match_chains(s.rig, c.target->rig), {}, clip_of(s, clip), source, target).take();
+  c.cpu = retarget_clip(c.work.plan, c.work.frames, 0, &c.work.contacts).take();
+  return c;
+}
+
+// Frames x chains entries of the planting table that plant (weight > 0).
+int planted_entries(const PlantCase& c) {
+  int n = 0;
+  for (const glm::vec4& e : plant_targets(c.work.plan, c.work.frames, c.work.contacts)) n += e.w > 0.0f;
+  return n;
+}
+
+// Humans and a creature's paws. The Wolf walks, not gallops: its gallop's stance paws slide by
+// 0.37-0.45 of its height on the source (an in-place clip), so nothing is planted there, as with
+// KayKit's in-place walk.
+std::vector<PlantCase> plant_cases() {
+  std::vector<PlantCase> cases;
+  cases.push_back(plant_case("cmu_01_01.bvh", "", "rigify_human.glb"));
+  cases.push_back(plant_case("cmu_01_01.bvh", "", "RobotExpressive.glb"));
+  cases.push_back(plant_case("cmu_01_01.bvh", "", kMannequin));
+  cases.push_back(plant_case("quaternius/Wolf.glb", "AnimalArmature|Walk", "quaternius/Horse.glb"));
+  return cases;
+}
+
+TEST_F(Gpu, PlantedRealPairsEqualTheCpuAndDifferFromUnplanted) {
+  Worst worst;
+  for (const PlantCase& c : plant_cases()) {
+    const int planted = planted_entries(c);
+    ASSERT_GT(planted, 0) << c.label << ": nothing planted, the test would prove nothing";
+    const int id = retargeter().add_plan(c.work.plan).take();
+    ASSERT_TRUE(retargeter().on_gpu(id)) << c.label << ": " << retargeter().fallback_reason(id);
+    const auto out = retargeter().run({{id, &c.work.frames, 0, -1, &c.work.contacts}, {id, &c.work.frames, 0, -1}}).take();
+    EXPECT_EQ(retargeter().last_run().gpu_jobs, 2);
+    const Skeleton& ts = c.target->character.skeleton;
+    const Difference d = compare(ts, c.cpu, out[0]);
+    EXPECT_GPU_MATCHES_CPU(c.label, d);
+    worst.add(c.label, d);
+    // The planted output is not the unplanted one: the kernel planted.
+    const Difference unplanted_gpu = compare(ts, c.cpu, out[1]);
+    EXPECT_GT(unplanted_gpu.position, 100 * kPositionTolerance) << c.label;
+    std::printf("  %s (%d frames, %zu contacts, %d planted chain-frames): planted GPU-CPU %.3g of height (frame %d joint %d), %.3g rad; "
+                "unplanted GPU vs planted CPU %.3g of height\n",
+                c.label.c_str(), c.work.frames.frames, c.work.contacts.size(), planted, d.position, d.position_frame, d.position_joint,
+                d.rotation, unplanted_gpu.position);
+  }
+  worst.print("planted real pairs");
+}
+
+// Planting jobs of several plans in one submission, cut into frame ranges that start inside
+// contacts (the landing point is the contact's first frame, before the range), mixed with
+// unplanted jobs; and a CCD plan with contacts, planted by the CPU fallback.
+TEST_F(Gpu, PlantedRangesInOneBatchAndTheCpuFallbackPlantToo) {
+  const std::vector<PlantCase> cases = plant_cases();
+  std::vector<gpu::Job> jobs;
+  struct Expected {
+    const PlantCase* c;
+    int first;
+    bool planted;
+  };
+  std::vector<Expected> expected;
+  for (const PlantCase& c : cases) {
+    const int id = retargeter().add_plan(c.work.plan).take();
+    const int n = c.work.frames.frames;
+    const int a = n / 3 + 1, b = 2 * n / 3 - 1;
+    jobs.push_back({id, &c.work.frames, 0, a, &c.work.contacts});
+    jobs.push_back({id, &c.work.frames, a, b - a});
+    jobs.push_back({id, &c.work.frames, b, n - b, &c.work.contacts});
+    jobs.push_back({id, &c.work.frames, a, b - a, &c.work.contacts});
+    expected.push_back({&c, 0, true});
+    expected.push_back({&c, a, false});
+    expected.push_back({&c, b, true});
+    expected.push_back({&c, a, true});
+  }
+  const auto out = retargeter().run(jobs).take();
+  EXPECT_EQ(retargeter().last_run().submissions, 1);
+  EXPECT_EQ(retargeter().last_run().cpu_jobs, 0);
+  std::map<const PlantCase*, DenseClip> unplanted;
+  for (const PlantCase& c : cases) unplanted[&c] = retarget_clip(c.work.plan, c.work.frames).take();
+  Worst worst;
+  for (size_t k = 0; k < jobs.size(); ++k) {
+    const Expected& e = expected[k];
+    const std::string label = e.c->label + " frames " + std::to_string(e.first) + "+" + std::to_string(jobs[k].frame_count) +
+                              (e.planted ? " planted" : " unplanted");
+    const DenseClip& cpu = e.planted ? e.c->cpu : unplanted[e.c];
+    const Difference d = compare(e.c->target->character.skeleton, slice(cpu, e.first, jobs[k].frame_count), out[k]);
+    EXPECT_GPU_MATCHES_CPU(label, d);
+    worst.add(label, d);
+  }
+  worst.print("planted ranges in one batch");
+
+  // CCD: the plan runs on the CPU, planted like retarget_clip, a range included.
+  const PlantCase& c = cases.front();
+  RetargetSettings ccd;
+  ccd.defaults.solver = Solver::kCcd;
+  const RetargetPlan plan = testing::with_settings(c.work.plan, ccd);
+  std::vector<std::string> said;
+  gpu::RetargeterOptions o;
+  o.log = [&](const std::string& m) { said.push_back(m); };
+  gpu::VulkanRetargeter r = gpu::VulkanRetargeter::create(context(), o).take();
+  const int id = r.add_plan(plan).take();
+  ASSERT_FALSE(r.on_gpu(id));
+  const auto fallback = r.run({{id, &c.work.frames, 0, -1, &c.work.contacts}, {id, &c.work.frames, 100, 200, &c.work.contacts}}).take();
+  EXPECT_EQ(r.last_run().cpu_jobs, 2);
+  const DenseClip cpu = retarget_clip(plan, c.work.frames, 0, &c.work.contacts).take();
+  ASSERT_EQ(fallback[0].local.size(), cpu.local.size());
+  for (size_t k = 0; k < cpu.local.size(); ++k) {
+    ASSERT_EQ(fallback[0].local[k].translation, cpu.local[k].translation) << k;
+    ASSERT_EQ(fallback[0].local[k].rotation, cpu.local[k].rotation) << k;
+  }
+  const DenseClip part = slice(cpu, 100, 200);
+  ASSERT_EQ(fallback[1].local.size(), part.local.size());
+  for (size_t k = 0; k < part.local.size(); ++k) ASSERT_EQ(fallback[1].local[k].translation, part.local[k].translation) << k;
 }
 
 // ---- degenerate inputs ----
