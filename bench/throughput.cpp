@@ -8,6 +8,12 @@
 //        legs; other chains off), each through retarget_clip with 1 thread and with all threads.
 //   1-2 on the GPU backend too (one job of the whole clip, and 100 jobs that split it, in one run());
 //        CCD and Jacobian chains run on the CPU there, and the line says so.
+//   3b.  planting's cost, cmu_01_01.bvh onto rigify_human.glb and CesiumMan.gltf with the default
+//        settings (IK auto: the legs, contact anchors): imitation only (IK off), the defaults without
+//        contacts, with the clip's contacts (planting: landing points, then FABRIK on the planted
+//        frames), and the full pipeline (detect_contacts on the clip, then the planted retarget);
+//        CPU 1 thread and all threads, the GPU backend (one job) without and with contacts; each
+//        as a ratio to imitation only on the same device.
 //   4.   batch scaling: 1, 10, 100, 1000 jobs of cesiumman_walk.bvh (48 frames) onto CesiumMan,
 //        each job compile_plan + sample_dense + retarget_clip, jobs spread over all threads the way
 //        `chainshift bake` spreads them (one thread per job when several run at once); on the GPU,
@@ -194,6 +200,100 @@ GpuTiming time_gpu(GpuBench& g, const RetargetPlan& plan, const DenseClip& dense
 }
 #endif
 
+// Planting's cost (workload 3b); prints its lines and returns its JSON.
+nlohmann::json planting_cost(const Options& o, int all, const Loaded& source, const Clip& clip, const DenseClip& dense,
+                             const Loaded& target, const char* target_file
+#if CHAINSHIFT_HAVE_GPU
+                             ,
+                             GpuBench& g
+#endif
+) {
+  const ChainMapping mapping = match_chains(source.rig, target.rig);
+  RetargetSettings imitation;
+  imitation.defaults.ik = IkMode::kOff;
+  const RetargetSettings defaults;
+  const RetargetPlan imitation_plan = compile_plan(source.rig, target.rig, mapping, imitation, &clip).take();
+  const RetargetPlan plan = compile_plan(source.rig, target.rig, mapping, defaults, &clip).take();
+  auto contacts_of = [&] {
+    return detect_contacts(source.character.skeleton, dense, plan.source_contact_joints, source.rig.frame.up, source.rig.frame.height,
+                           defaults.contacts);
+  };
+  const std::vector<FootContact> contacts = contacts_of();
+  if (!plants(plan, contacts)) throw Error(std::string("planting: nothing planted onto ") + target_file);
+  int planted_frames = 0;
+  {
+    const std::vector<glm::vec4> table = plant_targets(plan, dense, contacts);
+    const size_t nc = plan.ik_chains.size();
+    for (int f = 0; f < dense.frames; ++f)
+      for (size_t c = 0; c < nc; ++c)
+        if (table[static_cast<size_t>(f) * nc + c].w > 0.0f) {
+          ++planted_frames;
+          break;
+        }
+  }
+  if (!o.json)
+    std::printf("planting: cmu_01_01.bvh -> %s, default settings, %zu contacts, %d of %d frames with a planted foot\n", target_file,
+                contacts.size(), planted_frames, dense.frames);
+  struct Row {
+    const char* name;
+    std::function<void(int)> cpu;
+  };
+  const std::vector<Row> rows = {
+      {"imitation only (IK off)", [&](int threads) { (void)retarget_clip(imitation_plan, dense, threads); }},
+      {"defaults, no contacts", [&](int threads) { (void)retarget_clip(plan, dense, threads); }},
+      {"defaults, planted", [&](int threads) { (void)retarget_clip(plan, dense, threads, &contacts); }},
+      {"full: contacts + planted", [&](int threads) {
+         const std::vector<FootContact> found = contacts_of();
+         (void)retarget_clip(plan, dense, threads, &found);
+       }},
+  };
+  nlohmann::json j;
+  j["target"] = target_file;
+  j["contacts"] = contacts.size();
+  j["planted_frames"] = planted_frames;
+  const int counts[2] = {1, all};
+  double base[2] = {0.0, 0.0};
+  for (const Row& r : rows) {
+    nlohmann::json row;
+    for (int k = 0; k < 2; ++k) {
+      const double rate = dense.frames / time_median([&] { r.cpu(counts[k]); }, o.min_time);
+      if (base[k] == 0.0) base[k] = rate;
+      if (!o.json)
+        std::printf("  CPU %d thread%s %-26s %9scf/s  %.2f of imitation only\n", counts[k], counts[k] == 1 ? " " : "s", r.name,
+                    fmt_rate(rate).c_str(), rate / base[k]);
+      row[k == 0 ? "cpu_1" : "cpu_all"] = {{"cfps", rate}, {"of_imitation", rate / base[k]}};
+    }
+    j["rows"][r.name] = row;
+  }
+#if CHAINSHIFT_HAVE_GPU
+  if (g.context) {
+    g.retargeter->clear_plans().take();
+    const int pi = g.retargeter->add_plan(imitation_plan).take();
+    const int pd = g.retargeter->add_plan(plan).take();
+    if (!g.retargeter->on_gpu(pi) || !g.retargeter->on_gpu(pd)) throw Error("planting: a default plan runs on the CPU");
+    struct GpuRow {
+      const char* name;
+      gpu::Job job;
+    };
+    const std::vector<GpuRow> gpu_rows = {{"imitation only (IK off)", {pi, &dense, 0, -1}},
+                                          {"defaults, no contacts", {pd, &dense, 0, -1}},
+                                          {"defaults, planted", {pd, &dense, 0, -1, &contacts}}};
+    double gbase = 0.0;
+    for (const GpuRow& r : gpu_rows) {
+      const double rate = dense.frames / time_median([&] { (void)g.retargeter->run({r.job}).take(); }, o.min_time);
+      if (gbase == 0.0) gbase = rate;
+      const gpu::RunStats& st = g.retargeter->last_run();
+      if (!o.json)
+        std::printf("  GPU 1 job   %-26s %9scf/s  %.2f of imitation only (upload %.1f ms, device %.1f ms)\n", r.name,
+                    fmt_rate(rate).c_str(), rate / gbase, st.upload_ms, st.gpu_ms);
+      j["rows"][r.name]["gpu_1_job"] = {{"cfps", rate}, {"of_imitation", rate / gbase}, {"upload_ms", st.upload_ms}, {"device_ms", st.gpu_ms}};
+    }
+  }
+#endif
+  if (!o.json) std::printf("\n");
+  return j;
+}
+
 // Batch scaling: `run(jobs)` timed for 1, 10, 100 and 1000 jobs of `frames` frames each; prints a
 // line per row and the cost per extra job (wall clock).
 nlohmann::json batch_scaling(const Options& o, const char* label, int frames, const std::function<void(int)>& run) {
@@ -356,6 +456,18 @@ int main(int argc, char** argv) {
       if (!o.json) std::printf("\n");
     }
     report["cpu"] = cpu;
+
+    nlohmann::json planting = nlohmann::json::array();
+    for (const char* target_file : {"rigify_human.glb", "cesiumman/CesiumMan.gltf"}) {
+      const auto target = load(o.data_dir + "/" + target_file);
+      planting.push_back(planting_cost(o, all, *source, clip, dense, *target, target_file
+#if CHAINSHIFT_HAVE_GPU
+                                       ,
+                                       g
+#endif
+                                       ));
+    }
+    report["planting"] = planting;
 
     // ---- Batch scaling: the library path `bake` takes per job (compile_plan + sample_dense +
     // retarget), 1 to 1000 jobs of a 48-frame clip. ----
