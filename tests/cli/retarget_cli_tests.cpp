@@ -575,6 +575,8 @@ TEST(CliDevice, GpuAndCpuWriteTheSameMotion) {
       ASSERT_TRUE(r.succeeded()) << r.describe();
       const json j = parse_json(r.out, "retarget --json");
       EXPECT_EQ(j["device"].get<std::string>().rfind(device == "cpu" ? "CPU" : "GPU", 0), 0u) << j["device"];
+      // IK auto plants the legs (the contacts of the clip): on the GPU too, with no CPU fallback.
+      for (const auto& note : j["notes"]) EXPECT_EQ(note.get<std::string>().find("on the CPU instead"), std::string::npos) << note;
       numbers.push_back(motion_numbers(out));
     }
     ASSERT_EQ(numbers[0].size(), numbers[1].size());
