@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 
 namespace chainshift {
 
@@ -13,7 +14,17 @@ std::vector<FootContact> detect_contacts(const Skeleton& skeleton, const DenseCl
   for (int f = 1; f < frames; ++f)
     if (!(clip.times[f] > clip.times[f - 1])) return out;
   const glm::vec3 up = glm::normalize(up_in);
-  const std::vector<glm::mat4> world = world_transforms(skeleton, clip);
+  // World transforms of the feet and their ancestors only (a tenth of CMU's joints per foot).
+  std::vector<std::uint8_t> needed(nj, 0);
+  for (int joint : feet)
+    for (int j = joint >= 0 && joint < nj ? joint : -1; j >= 0 && !needed[j]; j = skeleton.parents[j]) needed[j] = 1;
+  std::vector<glm::mat4> world(static_cast<size_t>(frames) * nj);
+  for (int f = 0; f < frames; ++f) {
+    const Transform* local = clip.frame(f).data();
+    glm::mat4* w = world.data() + static_cast<size_t>(f) * nj;
+    for (int j = 0; j < nj; ++j)
+      if (needed[j]) w[j] = (skeleton.parents[j] >= 0 ? w[skeleton.parents[j]] : clip.ancestor_world[f]) * local[j].matrix();
+  }
   // Per foot: height above its own ground level (its 2nd percentile height over the clip, so a few
   // frames that dip through the floor do not set it), and horizontal velocity (central differences).
   const size_t nf = feet.size();

@@ -507,6 +507,7 @@ void finish_frame(const RetargetPlan& plan, bool contact, const glm::mat4* sw, c
   if (contact) ground_feet();
   else if (!plan.attachments.empty()) follow_controls();
   // Chain-goal scaling and IK, chains in hierarchy order.
+  bool solved = false;
   for (size_t ci = 0; ci < plan.ik_chains.size(); ++ci) {
     const RetargetPlan::IkChain& chain = plan.ik_chains[ci];
     if (!chain.solve) continue;
@@ -526,7 +527,7 @@ void finish_frame(const RetargetPlan& plan, bool contact, const glm::mat4* sw, c
     glm::vec3 goal;
     if (anchor == Anchor::kContact) {
       goal = pos(node_world(n - 1));
-      if (!plant || plant[ci].w <= 0.0f) continue;
+      if (!plant || plant[ci].w <= 0.0f) continue;  // the imitated pose stands
     } else if (anchor == Anchor::kWorld) {
       // The source's end position carried into the target's world (same canonical point), then
       // scaled about this frame's chain root.
@@ -552,6 +553,7 @@ void finish_frame(const RetargetPlan& plan, bool contact, const glm::mat4* sw, c
     params.iterations = chain.iterations;
     params.tolerance = chain.tolerance;
     solve_ik(chain.solver, {sc.points.data(), static_cast<size_t>(n)}, {sc.lengths.data(), static_cast<size_t>(n - 1)}, goal, params);
+    solved = true;
     // Positions back to rotations: a minimal swing per joint keeps its twist.
     for (int q = 0; q + 1 < n; ++q) {
       const int j = nodes[q];
@@ -567,8 +569,6 @@ void finish_frame(const RetargetPlan& plan, bool contact, const glm::mat4* sw, c
   }
   // IK moved the feet (a goal scaled from the source's may lie below the floor): ground them again.
   // A vertical shift of the whole body, so no limb direction changes.
-  bool solved = false;
-  for (const auto& chain : plan.ik_chains) solved = solved || chain.solve;
   if (solved && plan.root_rules.foot_contact) ground_feet();
   // Control joints follow their limbs rigidly.
   follow_controls();
@@ -684,8 +684,16 @@ void evaluate_frames(const RetargetPlan& plan, const Transform* const source[kLa
 
   // Control joints and attached limbs follow other joints, frame by frame (finish_frame).
   const bool controls = !plan.controls.empty() || !plan.attachments.empty();
-  bool ik = false;
-  for (const auto& chain : plan.ik_chains) ik = ik || chain.solve;
+  // IK acts on a lane when a chain solves there: every frame for the method's anchors, only while
+  // planted for the contact anchor (its goal is otherwise the imitated end itself).
+  bool lane_ik[kLanes] = {false, false, false, false};
+  for (size_t ci = 0; ci < plan.ik_chains.size(); ++ci) {
+    const auto& chain = plan.ik_chains[ci];
+    if (!chain.solve) continue;
+    for (int k = 0; k < count; ++k)
+      lane_ik[k] = lane_ik[k] || chain.anchor != Anchor::kContact || (plant && plant[k] && plant[k][ci].w > 0.0f);
+  }
+  const bool ik = lane_ik[0] || lane_ik[1] || lane_ik[2] || lane_ik[3];
   const bool contact = plan.root_rules.foot_contact;
   if (contact && !controls) {
     // Foot contact: the pelvis moves along up so the lowest foot is as high above the floor as the
@@ -727,6 +735,7 @@ void evaluate_frames(const RetargetPlan& plan, const Transform* const source[kLa
   // Control joints and IK depend on each frame's data: one frame at a time.
   const FrameTables f = frame_tables(plan, sc);
   for (int k = 0; k < count; ++k) {
+    if (!controls && !lane_ik[k]) continue;  // imitation (and the lanes' foot contact) was all of it
     for (int j : plan.source_fk_joints) f.source_world[j] = lane_matrix(source_world(j), k);
     for (int j = 0; j < nt; ++j) {
       if (!plan.target_world_used[j]) continue;
