@@ -16,6 +16,7 @@
 #include <glm/glm.hpp>
 
 #include "chainshift/clip.h"
+#include "chainshift/error.h"
 #include "chainshift/skeleton.h"
 
 namespace chainshift {
@@ -38,6 +39,19 @@ struct FootContact {
   int first = 0, last = 0;
   float slide = 0.0f;
 };
+
+// A contact given by hand (the settings file's "contacts"), in place of detection: the source
+// joint's name and its first and last frame (the frames `retarget --json` lists contacts in).
+struct GivenContact {
+  std::string foot;
+  int first = 0, last = 0;
+};
+
+// The given contacts of one clip as FootContacts (with their slide, measured as detect_contacts
+// does), ordered by joint then first frame. Errors name the foot or the frames that do not fit the
+// skeleton or the clip.
+Result<std::vector<FootContact>> given_contacts(const Skeleton& skeleton, const DenseClip& clip,
+                                                const std::vector<GivenContact>& given, const glm::vec3& up, float height);
 
 // The contacts of `feet` (source joint indices) over every frame of `clip` (frames of `skeleton`),
 // ordered by joint then by first frame. `up` is the character's up direction, `height` its height

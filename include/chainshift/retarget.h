@@ -66,6 +66,8 @@ struct RootMotionSettings {
 
 struct RetargetSettings {
   ContactSettings contacts;  // foot contact detection on the source (chainshift/contacts.h)
+  // Per source clip name: contacts given by hand, used instead of detection for that clip.
+  std::map<std::string, std::vector<GivenContact>> given_contacts;
   ChainSettings defaults;
   std::map<std::string, ChainSettings> chains;  // per target chain name, fully resolved
   RootMotionSettings root;

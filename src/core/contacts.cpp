@@ -93,4 +93,33 @@ std::vector<FootContact> detect_contacts(const Skeleton& skeleton, const DenseCl
   return out;
 }
 
+Result<std::vector<FootContact>> given_contacts(const Skeleton& skeleton, const DenseClip& clip,
+                                                const std::vector<GivenContact>& given, const glm::vec3& up_in, float height) {
+  const int nj = clip.joints;
+  if (nj != skeleton.joint_count()) return Error("given contacts: the clip does not fit the skeleton", ErrorCode::kInvalidArgument);
+  const glm::vec3 up = glm::normalize(up_in);
+  auto world_at = [&](int joint, int f) {
+    glm::mat4 w = clip.local[static_cast<size_t>(f) * nj + joint].matrix();
+    for (int p = skeleton.parents[joint]; p >= 0; p = skeleton.parents[p]) w = clip.local[static_cast<size_t>(f) * nj + p].matrix() * w;
+    return glm::vec3((clip.ancestor_world[f] * w)[3]);
+  };
+  std::vector<FootContact> out;
+  for (const GivenContact& g : given) {
+    const int joint = skeleton.find(g.foot);
+    if (joint < 0 || skeleton.end_site[joint])
+      return Error("given contact: the source has no joint '" + g.foot + "'", ErrorCode::kInvalidArgument);
+    if (g.first < 0 || g.last < g.first || g.last >= clip.frames)
+      return Error("given contact of '" + g.foot + "': frames " + std::to_string(g.first) + "-" + std::to_string(g.last) +
+                       " are not within the clip's 0-" + std::to_string(clip.frames - 1),
+                   ErrorCode::kInvalidArgument);
+    glm::vec3 d = world_at(joint, g.last) - world_at(joint, g.first);
+    d -= up * glm::dot(d, up);
+    out.push_back({joint, skeleton.names[joint], g.first, g.last, height > 0.0f ? glm::length(d) / height : 0.0f});
+  }
+  std::sort(out.begin(), out.end(), [](const FootContact& a, const FootContact& b) {
+    return a.joint != b.joint ? a.joint < b.joint : a.first < b.first;
+  });
+  return out;
+}
+
 }  // namespace chainshift

@@ -63,7 +63,14 @@ Result<ClipWork> prepare_clip(const Rig& source, const Rig& target, const ChainM
   w.plan = std::move(plan).value();
   const Skeleton& skeleton = *source.skeleton;
   w.frames = settings.fps > 0.0f ? sample_dense_at_rate(skeleton, clip, settings.fps) : sample_dense(skeleton, clip);
-  w.contacts = detect_contacts(skeleton, w.frames, w.plan.source_contact_joints, source.frame.up, source.frame.height, settings.contacts);
+  if (auto given = settings.given_contacts.find(clip.name); given != settings.given_contacts.end()) {
+    Result<std::vector<FootContact>> contacts = chainshift::given_contacts(skeleton, w.frames, given->second, source.frame.up, source.frame.height);
+    if (!contacts)
+      return Error(source_file + ": clip '" + clip.name + "': " + contacts.error().what(), contacts.error().code());
+    w.contacts = std::move(contacts).value();
+  } else {
+    w.contacts = detect_contacts(skeleton, w.frames, w.plan.source_contact_joints, source.frame.up, source.frame.height, settings.contacts);
+  }
   return w;
 }
 

@@ -24,8 +24,8 @@ class SettingsReader {
   RetargetSettings read(const json& doc) const {
     if (!doc.is_object()) fail("", "the settings must be a JSON object");
     for (const auto& [key, value] : doc.items())
-      if (key != "defaults" && key != "chains" && key != "root_motion" && key != "rest_alignment" && key != "fps")
-        fail(key, "unknown key (expected defaults, chains, root_motion, rest_alignment or fps)");
+      if (key != "defaults" && key != "chains" && key != "root_motion" && key != "rest_alignment" && key != "fps" && key != "contacts")
+        fail(key, "unknown key (expected defaults, chains, root_motion, rest_alignment, fps or contacts)");
     RetargetSettings s;
     // Defaults first, whatever their place in the file, so every chain resolves onto them.
     if (doc.contains("defaults")) s.defaults = chain_settings(doc["defaults"], "defaults", ChainSettings{});
@@ -44,6 +44,7 @@ class SettingsReader {
       else if (v == "none") s.alignment = RestAlignment::kNone;
       else fail("rest_alignment", "unknown rest alignment '" + v + "' (expected align or none)");
     }
+    if (doc.contains("contacts")) contacts(doc["contacts"], s);
     if (doc.contains("fps")) {
       s.fps = number_of(doc["fps"], "fps");
       if (s.fps < 0.0f) fail("fps", "must be 0 (the source's own frame times) or positive");
@@ -115,6 +116,59 @@ class SettingsReader {
       }
     }
     return c;
+  }
+
+  // "contacts": {"detect": {"height", "release_height", "speed", "release_speed", "min_duration"},
+  //              "clips": {"<source clip>": [{"foot": "<source joint>", "first": frame, "last": frame}]}}
+  void contacts(const json& o, RetargetSettings& s) const {
+    if (!o.is_object()) fail("contacts", "must be an object");
+    for (const auto& [key, value] : o.items()) {
+      const std::string at = "contacts." + key;
+      if (key == "detect") {
+        if (!value.is_object()) fail(at, "must be an object");
+        for (const auto& [k, v] : value.items()) {
+          const std::string here = at + "." + k;
+          float* field = k == "height" ? &s.contacts.height : k == "release_height" ? &s.contacts.release_height
+                       : k == "speed" ? &s.contacts.speed : k == "release_speed" ? &s.contacts.release_speed
+                       : k == "min_duration" ? &s.contacts.min_duration : nullptr;
+          if (!field) fail(here, "unknown key (expected height, release_height, speed, release_speed or min_duration)");
+          *field = number_of(v, here);
+          if (*field < 0.0f) fail(here, "must not be negative");
+        }
+        if (s.contacts.release_height < s.contacts.height) fail(at, "release_height must not be below height");
+        if (s.contacts.release_speed < s.contacts.speed) fail(at, "release_speed must not be below speed");
+      } else if (key == "clips") {
+        if (!value.is_object()) fail(at, "must be an object of source clip names");
+        for (const auto& [clip, list] : value.items()) {
+          const std::string here = at + "." + clip;
+          if (!list.is_array()) fail(here, "must be an array of {foot, first, last}");
+          std::vector<GivenContact>& out = s.given_contacts[clip];
+          for (size_t i = 0; i < list.size(); ++i) {
+            const std::string item = here + "[" + std::to_string(i) + "]";
+            const json& c = list[i];
+            if (!c.is_object()) fail(item, "must be an object {foot, first, last}");
+            GivenContact g;
+            for (const auto& [k, v] : c.items()) {
+              if (k == "foot") {
+                g.foot = string_of(v, item + ".foot");
+              } else if (k == "first" || k == "last") {
+                if (!v.is_number_integer()) fail(item + "." + k, "must be a frame number, not " + std::string(v.type_name()));
+                const auto n = v.get<long long>();
+                if (n < 0 || n > std::numeric_limits<int>::max()) fail(item + "." + k, "must be a frame number (0 or more)");
+                (k == "first" ? g.first : g.last) = static_cast<int>(n);
+              } else if (k != "slide") {  // retarget --json lists it: a copied list reads back
+                fail(item + "." + k, "unknown key (expected foot, first or last)");
+              }
+            }
+            if (!c.contains("foot") || !c.contains("first") || !c.contains("last")) fail(item, "needs foot, first and last");
+            if (g.last < g.first) fail(item, "last comes before first");
+            out.push_back(g);
+          }
+        }
+      } else {
+        fail(at, "unknown key (expected detect or clips)");
+      }
+    }
   }
 
   RootMotionSettings root_motion(const json& o) const {

@@ -162,6 +162,53 @@ TEST(Contacts, RealWalksHaveStepsOnEveryFootAndStillFeetWhileInContact) {
 namespace chainshift {
 namespace {
 
+// Contacts given in the settings file replace detection for their clip: they are planted like
+// detected ones, and a foot or frames that do not fit are errors naming the file and the clip.
+TEST(Contacts, GivenContactsReplaceDetectionAndArePlanted) {
+  const auto s = testing::load("cmu_01_01.bvh");
+  const auto t = testing::load("rigify_human.glb");
+  const ChainMapping m = match_chains(s->rig, t->rig);
+  const Clip& clip = s->character.clips[0];
+  const ClipWork detected = prepare_clip(s->rig, t->rig, m, {}, clip, "cmu.bvh", "rigify.glb").take();
+  ASSERT_GT(detected.contacts.size(), 4u);
+  // The detected list handed back, less its first contact: what a user who edits it gets.
+  RetargetSettings st;
+  for (size_t k = 1; k < detected.contacts.size(); ++k)
+    st.given_contacts[clip.name].push_back({detected.contacts[k].name, detected.contacts[k].first, detected.contacts[k].last});
+  const ClipWork given = prepare_clip(s->rig, t->rig, m, st, clip, "cmu.bvh", "rigify.glb").take();
+  ASSERT_EQ(given.contacts.size(), detected.contacts.size() - 1);
+  for (size_t k = 0; k < given.contacts.size(); ++k) {
+    const FootContact &a = given.contacts[k], &b = detected.contacts[k + 1];
+    EXPECT_EQ(a.joint, b.joint);
+    EXPECT_EQ(a.first, b.first);
+    EXPECT_EQ(a.last, b.last);
+    EXPECT_NEAR(a.slide, b.slide, 1e-5f);
+  }
+  const DenseClip with_given = retarget_clip(given.plan, given.frames, 0, &given.contacts).take();
+  const DenseClip with_detected = retarget_clip(detected.plan, detected.frames, 0, &detected.contacts).take();
+  // The first contact's frames differ (it is no longer planted), the frames after every contact's end agree.
+  const Skeleton& ts = t->character.skeleton;
+  const auto wg = world_transforms(ts, with_given), wd = world_transforms(ts, with_detected);
+  const int nt = ts.joint_count();
+  const FootContact& dropped = detected.contacts.front();
+  float moved = 0.0f;
+  for (int f = dropped.first; f <= dropped.last; ++f)
+    for (int j = 0; j < nt; ++j) moved = std::max(moved, glm::length(glm::vec3(wg[static_cast<size_t>(f) * nt + j][3] - wd[static_cast<size_t>(f) * nt + j][3])));
+  EXPECT_GT(moved, 1e-3f * t->rig.frame.height) << "dropping a planted contact changes its frames";
+  // A foot the source lacks, and frames beyond the clip.
+  RetargetSettings bad;
+  bad.given_contacts[clip.name] = {{"LeftPaw", 0, 10}};
+  Result<ClipWork> r = prepare_clip(s->rig, t->rig, m, bad, clip, "cmu.bvh", "rigify.glb");
+  ASSERT_FALSE(r.ok());
+  EXPECT_NE(std::string(r.error().what()).find("cmu.bvh: clip '" + clip.name + "': given contact: the source has no joint 'LeftPaw'"),
+            std::string::npos)
+      << r.error().what();
+  bad.given_contacts[clip.name] = {{"LeftFoot", 10, 1000000}};
+  r = prepare_clip(s->rig, t->rig, m, bad, clip, "cmu.bvh", "rigify.glb");
+  ASSERT_FALSE(r.ok());
+  EXPECT_NE(std::string(r.error().what()).find("are not within the clip's 0-"), std::string::npos) << r.error().what();
+}
+
 // Planting (issue 12 item 2): during each contact the target's foot stays where it landed, and the
 // blend in and out moves it continuously.
 TEST(Planting, PlantedFeetStayWhereTheyLandedAndTheBlendIsContinuous) {

@@ -171,6 +171,40 @@ TEST(Settings, OutOfRangeValuesAreErrors) {
   EXPECT_NE(failure(dir, R"({"defaults":{"d":1e300}})").find("defaults.d: must be a finite number"), std::string::npos);
 }
 
+// Contacts (issue 12): detection thresholds, and contacts given by hand per source clip in the
+// form `retarget --json` lists them (its "slide" is accepted and ignored, so a copied list reads back).
+TEST(Settings, ContactsDetectionAndGivenContacts) {
+  TempDir dir;
+  const RetargetSettings s = read_settings(write_settings(dir, "s.json", R"({
+    "contacts": {"detect": {"height": 0.02, "release_height": 0.04, "speed": 0.1, "release_speed": 0.2, "min_duration": 0.25},
+                 "clips": {"walk": [{"foot": "LeftFoot", "first": 3, "last": 40, "slide": 0.01},
+                                    {"foot": "RightFoot", "first": 30, "last": 70}], "idle": []}}
+  })")).take();
+  EXPECT_FLOAT_EQ(s.contacts.height, 0.02f);
+  EXPECT_FLOAT_EQ(s.contacts.release_height, 0.04f);
+  EXPECT_FLOAT_EQ(s.contacts.speed, 0.1f);
+  EXPECT_FLOAT_EQ(s.contacts.release_speed, 0.2f);
+  EXPECT_FLOAT_EQ(s.contacts.min_duration, 0.25f);
+  ASSERT_EQ(s.given_contacts.size(), 2u);
+  const auto& walk = s.given_contacts.at("walk");
+  ASSERT_EQ(walk.size(), 2u);
+  EXPECT_EQ(walk[0].foot, "LeftFoot");
+  EXPECT_EQ(walk[0].first, 3);
+  EXPECT_EQ(walk[0].last, 40);
+  EXPECT_EQ(walk[1].foot, "RightFoot");
+  EXPECT_TRUE(s.given_contacts.at("idle").empty());  // an empty list: no contacts at all for that clip
+  EXPECT_NE(failure(dir, R"({"contacts":{"detect":{"hieght":0.1}}})").find("contacts.detect.hieght: unknown key"), std::string::npos);
+  EXPECT_NE(failure(dir, R"({"contacts":{"detect":{"height":0.1,"release_height":0.05}}})").find("release_height must not be below height"),
+            std::string::npos);
+  EXPECT_NE(failure(dir, R"({"contacts":{"clips":{"walk":[{"foot":"L","first":9,"last":2}]}}})").find("contacts.clips.walk[0]: last comes before first"),
+            std::string::npos);
+  EXPECT_NE(failure(dir, R"({"contacts":{"clips":{"walk":[{"foot":"L","first":1}]}}})").find("needs foot, first and last"), std::string::npos);
+  EXPECT_NE(failure(dir, R"({"contacts":{"clips":{"walk":[{"foot":"L","first":-1,"last":2}]}}})").find("contacts.clips.walk[0].first"),
+            std::string::npos);
+  EXPECT_NE(failure(dir, R"({"contacts":{"clips":{"walk":{}}}})").find("contacts.clips.walk: must be an array"), std::string::npos);
+  EXPECT_NE(failure(dir, R"({"contacts":{"feet":[]}})").find("contacts.feet: unknown key"), std::string::npos);
+}
+
 TEST(Settings, BrokenAndMissingFiles) {
   TempDir dir;
   EXPECT_NE(failure(dir, R"({"defaults":{)").find("not valid JSON"), std::string::npos);
