@@ -38,6 +38,9 @@ struct ContextOptions {
   std::function<void(const std::string&)> on_validation_message;
   bool allow_cpu_device = true;       // accept a CPU implementation (lavapipe) when no GPU exists
   std::string device_name_contains;   // consider only devices whose name contains this ("llvmpipe")
+  // Take a queue family with graphics as well as compute (the preview renderer draws on the
+  // retargeter's queue); by default a compute-only family is preferred.
+  bool graphics = false;
   std::string pipeline_cache_path;    // read at creation, written at destruction; empty: no disk cache
   std::string application_name = "chainshift";
 };

@@ -14,6 +14,8 @@
 #include <string_view>
 #include <variant>
 
+#include <glm/glm.hpp>
+
 #include "chainshift/character.h"
 #include "chainshift/error.h"
 #include "chainshift/matching.h"
@@ -190,6 +192,42 @@ Status write_mapping(const std::string& path, const std::string& source_file, co
 // Reads a (possibly hand-edited) mapping and uses it as is: the rigs' chains are replaced by the
 // file's chain lists and the pairs by the file's pairs. Unknown chain or joint names are an Error.
 Result<ChainMapping> read_mapping(const std::string& path, Rig& source, Rig& target);
+
+// ---- Meshes, for drawing (src/render) ----
+
+// One triangle list of a character's meshes, in the bind pose's world space: a vertex skinned by
+// joint j at weight w moves by w * (world_j(pose) * Skeleton::offset[j]), so the rest pose puts it
+// where the file does. Joints are skeleton joint indices (a skin other than the skeleton's, or a
+// rigid mesh below a joint node, is remapped; a joint outside the skeleton drops its weight and the
+// rest are renormalised; a vertex left with none follows the root).
+struct MeshPrimitive {
+  std::string name;                 // "<mesh name>/<primitive index>"
+  std::vector<glm::vec3> positions;
+  std::vector<glm::vec3> normals;   // unit; flat normals when the file has none
+  std::vector<glm::vec2> uvs;       // TEXCOORD_0, empty when absent
+  std::vector<glm::uvec4> joints;
+  std::vector<glm::vec4> weights;   // sum 1
+  std::vector<std::uint32_t> indices;  // triangles (strips and fans are expanded; points and lines skipped)
+  glm::vec4 base_color{1.0f};       // pbrMetallicRoughness.baseColorFactor (linear)
+  int texture = -1;                 // base colour texture: index into CharacterMeshes::images, or -1
+};
+
+// An image as the file stores it (PNG or JPEG bytes, never decoded here).
+struct EncodedImage {
+  std::string mime_type;  // "image/png", "image/jpeg" or empty when the file does not say
+  std::vector<unsigned char> bytes;
+};
+
+struct CharacterMeshes {
+  std::vector<MeshPrimitive> primitives;
+  std::vector<EncodedImage> images;
+};
+
+// The triangle meshes of a character read from glTF (the nodes of the default scene, or of every
+// scene when there is none, that hang below or are skinned to the skeleton). A BVH or FBX
+// character has none here: an empty result, not an error. Errors: a malformed accessor, named as
+// the reader names it.
+Result<CharacterMeshes> read_meshes(const Character& character);
 
 // ---- Retarget settings file (JSON) ----
 

@@ -193,8 +193,9 @@ int type_rank(VkPhysicalDeviceType t) {
   }
 }
 
-// A queue family with compute: a compute-only one first (no graphics work to share with), else any.
-int compute_family(VkPhysicalDevice device) {
+// A queue family with compute: a compute-only one first (no graphics work to share with), else any;
+// with `graphics`, one that has graphics too (a renderer on the retargeter's queue).
+int compute_family(VkPhysicalDevice device, bool graphics) {
   std::uint32_t n = 0;
   vkGetPhysicalDeviceQueueFamilyProperties(device, &n, nullptr);
   std::vector<VkQueueFamilyProperties> families(n);
@@ -202,7 +203,9 @@ int compute_family(VkPhysicalDevice device) {
   int any = -1;
   for (std::uint32_t i = 0; i < n; ++i) {
     if (!(families[i].queueFlags & VK_QUEUE_COMPUTE_BIT) || families[i].queueCount == 0) continue;
-    if (!(families[i].queueFlags & VK_QUEUE_GRAPHICS_BIT)) return static_cast<int>(i);
+    const bool has_graphics = (families[i].queueFlags & VK_QUEUE_GRAPHICS_BIT) != 0;
+    if (graphics && !has_graphics) continue;
+    if (!has_graphics) return static_cast<int>(i);
     if (any < 0) any = static_cast<int>(i);
   }
   return any;
@@ -277,7 +280,7 @@ Result<Context> Context::create(const ContextOptions& options) {
       VkPhysicalDeviceProperties p;
       vkGetPhysicalDeviceProperties(d, &p);
       seen += std::string(seen.empty() ? "" : ", ") + p.deviceName;
-      const int family = compute_family(d);
+      const int family = compute_family(d, options.graphics);
       if (family < 0) continue;
       if (p.deviceType == VK_PHYSICAL_DEVICE_TYPE_CPU && !options.allow_cpu_device) continue;
       if (!options.device_name_contains.empty() && std::string(p.deviceName).find(options.device_name_contains) == std::string::npos)

@@ -985,4 +985,148 @@ Result<Character> read_gltf_bytes(std::string_view bytes_in, bool binary, const 
   }
 }
 
+Result<CharacterMeshes> read_meshes(const Character& character) {
+  CharacterMeshes out;
+  if (character.format != FileFormat::kGltf || !character.asset) return out;
+  const std::string& file = character.path;
+  try {
+    const auto& asset = *static_cast<const GltfAsset*>(character.asset.get());
+    const tinygltf::Model& m = asset.model;
+    const Skeleton& s = character.skeleton;
+    const NodeGraph g = build_graph(file, m, default_load_options().limits);
+    std::map<int, int> joint_of_node;
+    for (size_t j = 0; j < asset.joint_nodes.size(); ++j) joint_of_node[asset.joint_nodes[j]] = static_cast<int>(j);
+    for (const tinygltf::Image& image : m.images) out.images.push_back({image.mimeType, image.image});
+
+    for (size_t ni = 0; ni < m.nodes.size(); ++ni) {
+      const tinygltf::Node& node = m.nodes[ni];
+      if (node.mesh < 0 || node.mesh >= static_cast<int>(m.meshes.size())) continue;
+      // Where the vertices go in the bind pose (M) and which skeleton joint each skin slot is.
+      glm::mat4 to_bind(1.0f);
+      std::vector<int> slot_joint;  // skin joint slot -> skeleton joint (-1: not in the skeleton)
+      int rigid_joint = -1;
+      if (node.skin >= 0 && node.skin < static_cast<int>(m.skins.size())) {
+        const tinygltf::Skin& skin = m.skins[node.skin];
+        std::vector<float> ibm;
+        if (skin.inverseBindMatrices >= 0)
+          ibm = read_floats(file, m, skin.inverseBindMatrices, 16, "skin " + str(node.skin) + " inverseBindMatrices");
+        bool found = false;
+        for (size_t k = 0; k < skin.joints.size(); ++k) {
+          const auto it = joint_of_node.find(skin.joints[k]);
+          slot_joint.push_back(it == joint_of_node.end() ? -1 : it->second);
+          if (found || it == joint_of_node.end()) continue;
+          const glm::mat4 inverse_bind = ibm.size() >= 16 * (k + 1) ? glm::make_mat4(ibm.data() + 16 * k) : glm::mat4(1.0f);
+          to_bind = s.bind_world[it->second] * inverse_bind;
+          found = true;
+        }
+        if (!found) continue;  // a skin that shares no joint with the skeleton
+      } else {
+        for (int p = static_cast<int>(ni); p != -1 && rigid_joint < 0; p = g.parent[p]) {
+          const auto it = joint_of_node.find(p);
+          if (it != joint_of_node.end()) {
+            rigid_joint = it->second;
+            to_bind = s.bind_world[rigid_joint] * glm::inverse(g.world[p]) * g.world[ni];
+          }
+        }
+        if (rigid_joint < 0) continue;  // not attached to the skeleton
+      }
+      const glm::mat3 normal_to_bind = glm::transpose(glm::inverse(glm::mat3(to_bind)));
+      const tinygltf::Mesh& mesh = m.meshes[node.mesh];
+      for (size_t pi = 0; pi < mesh.primitives.size(); ++pi) {
+        const tinygltf::Primitive& prim = mesh.primitives[pi];
+        const int mode = prim.mode < 0 ? TINYGLTF_MODE_TRIANGLES : prim.mode;
+        if (mode != TINYGLTF_MODE_TRIANGLES && mode != TINYGLTF_MODE_TRIANGLE_STRIP && mode != TINYGLTF_MODE_TRIANGLE_FAN) continue;
+        const auto position = prim.attributes.find("POSITION");
+        if (position == prim.attributes.end()) continue;
+        MeshPrimitive out_prim;
+        out_prim.name = (mesh.name.empty() ? "mesh " + str(node.mesh) : mesh.name) + "/" + str(pi);
+        const std::string where = "mesh " + str(node.mesh) + " primitive " + str(pi);
+        const std::vector<float> pos = read_floats(file, m, position->second, 3, where + " POSITION");
+        const size_t n = pos.size() / 3;
+        auto attribute = [&](const char* name, int components) {
+          const auto it = prim.attributes.find(name);
+          std::vector<float> v;
+          if (it != prim.attributes.end()) v = read_floats(file, m, it->second, components, where + " " + name);
+          if (!v.empty() && v.size() != n * components)
+            fail(file, where + ": " + name + " has " + str(v.size() / components) + " elements for " + str(n) + " positions");
+          return v;
+        };
+        const std::vector<float> normals = attribute("NORMAL", 3);
+        const std::vector<float> uvs = attribute("TEXCOORD_0", 2);
+        const std::vector<float> joints = slot_joint.empty() ? std::vector<float>{} : attribute("JOINTS_0", 4);
+        const std::vector<float> weights = slot_joint.empty() ? std::vector<float>{} : attribute("WEIGHTS_0", 4);
+        out_prim.positions.resize(n);
+        out_prim.normals.assign(n, glm::vec3(0.0f));
+        out_prim.joints.assign(n, glm::uvec4(rigid_joint < 0 ? 0 : rigid_joint, 0, 0, 0));
+        out_prim.weights.assign(n, glm::vec4(1, 0, 0, 0));
+        for (size_t v = 0; v < n; ++v) {
+          out_prim.positions[v] = glm::vec3(to_bind * glm::vec4(pos[3 * v], pos[3 * v + 1], pos[3 * v + 2], 1.0f));
+          if (!normals.empty())
+            out_prim.normals[v] = glm::normalize(normal_to_bind * glm::vec3(normals[3 * v], normals[3 * v + 1], normals[3 * v + 2]));
+          if (!uvs.empty()) out_prim.uvs.emplace_back(uvs[2 * v], uvs[2 * v + 1]);
+          if (joints.empty() || weights.empty()) continue;
+          glm::uvec4 jv(0);
+          glm::vec4 wv(0.0f);
+          for (int c = 0; c < 4; ++c) {
+            const float slot = joints[4 * v + c];
+            const float w = weights[4 * v + c];
+            if (!(w > 0.0f) || !(slot >= 0.0f && slot < static_cast<float>(slot_joint.size()))) continue;
+            const int j = slot_joint[static_cast<size_t>(slot)];
+            if (j < 0) continue;
+            jv[c] = static_cast<unsigned>(j);
+            wv[c] = w;
+          }
+          const float sum = wv.x + wv.y + wv.z + wv.w;
+          if (sum > 0.0f) out_prim.joints[v] = jv, out_prim.weights[v] = wv / sum;
+        }
+        // Triangles.
+        std::vector<std::uint32_t> raw;
+        if (prim.indices >= 0) {
+          for (float i : read_floats(file, m, prim.indices, 1, where + " indices")) {
+            if (!(i >= 0.0f && i < static_cast<float>(n))) fail(file, where + ": index " + std::to_string(i) + " out of range");
+            raw.push_back(static_cast<std::uint32_t>(i));
+          }
+        } else {
+          for (size_t v = 0; v < n; ++v) raw.push_back(static_cast<std::uint32_t>(v));
+        }
+        if (mode == TINYGLTF_MODE_TRIANGLES) {
+          raw.resize(raw.size() / 3 * 3);
+          out_prim.indices = std::move(raw);
+        } else {
+          for (size_t k = 2; k < raw.size(); ++k) {
+            if (mode == TINYGLTF_MODE_TRIANGLE_FAN) out_prim.indices.insert(out_prim.indices.end(), {raw[0], raw[k - 1], raw[k]});
+            else if (k % 2 == 0) out_prim.indices.insert(out_prim.indices.end(), {raw[k - 2], raw[k - 1], raw[k]});
+            else out_prim.indices.insert(out_prim.indices.end(), {raw[k - 1], raw[k - 2], raw[k]});
+          }
+        }
+        if (normals.empty()) {  // area-weighted face normals
+          for (size_t t = 0; t + 2 < out_prim.indices.size(); t += 3) {
+            const glm::vec3 a = out_prim.positions[out_prim.indices[t]], b = out_prim.positions[out_prim.indices[t + 1]],
+                            c = out_prim.positions[out_prim.indices[t + 2]];
+            const glm::vec3 face = glm::cross(b - a, c - a);
+            for (int k = 0; k < 3; ++k) out_prim.normals[out_prim.indices[t + k]] += face;
+          }
+          for (glm::vec3& nv : out_prim.normals) nv = glm::length(nv) > 0.0f ? glm::normalize(nv) : glm::vec3(0, 1, 0);
+        }
+        if (prim.material >= 0 && prim.material < static_cast<int>(m.materials.size())) {
+          const auto& pbr = m.materials[prim.material].pbrMetallicRoughness;
+          if (pbr.baseColorFactor.size() == 4)
+            out_prim.base_color = glm::vec4(pbr.baseColorFactor[0], pbr.baseColorFactor[1], pbr.baseColorFactor[2], pbr.baseColorFactor[3]);
+          const int t = pbr.baseColorTexture.index;
+          if (t >= 0 && t < static_cast<int>(m.textures.size())) {
+            const int image = m.textures[t].source;
+            if (image >= 0 && image < static_cast<int>(out.images.size()) && !out.images[image].bytes.empty()) out_prim.texture = image;
+          }
+        }
+        if (!out_prim.indices.empty()) out.primitives.push_back(std::move(out_prim));
+      }
+    }
+    return out;
+  } catch (const Error& e) {
+    return e;
+  } catch (const std::exception& e) {
+    return Error(file + ": " + e.what());
+  }
+}
+
 }  // namespace chainshift::io
