@@ -151,6 +151,8 @@ if(TARGET chainshift_gpu)
   set_target_properties(chainshift_gpu PROPERTIES EXPORT_NAME gpu)
   target_link_libraries(chainshift_gpu PRIVATE Threads::Threads)
 endif()
+# The offscreen preview renderer (chainshift_render, `chainshift preview`), on the GPU backend's device.
+include(cmake/render.cmake)
 
 # Programs an embedder copies from (README: "Using the library"); CTest runs them with the tests.
 if(CHAINSHIFT_BUILD_EXAMPLES)

@@ -15,10 +15,11 @@ install(EXPORT chainshift-targets NAMESPACE chainshift:: DESTINATION ${CHAINSHIF
 # The GPU backend is its own export set, so a package built without Vulkan still loads, and a host
 # without Vulkan can use core and io from a package built with it.
 set(CHAINSHIFT_PACKAGE_GPU OFF)
-set(chainshift_headers_left_out PATTERN gpu.h EXCLUDE)
+# render.h: the preview renderer is built for the command and the tests, not installed (yet).
+set(chainshift_headers_left_out PATTERN gpu.h EXCLUDE PATTERN render.h EXCLUDE)
 if(TARGET chainshift_gpu)
   set(CHAINSHIFT_PACKAGE_GPU ON)
-  set(chainshift_headers_left_out)
+  set(chainshift_headers_left_out PATTERN render.h EXCLUDE)
   install(TARGETS chainshift_gpu EXPORT chainshift-gpu-targets ${chainshift_install_destinations})
   install(EXPORT chainshift-gpu-targets NAMESPACE chainshift:: DESTINATION ${CHAINSHIFT_INSTALL_CMAKEDIR})
 endif()

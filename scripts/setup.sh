@@ -5,7 +5,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 
 packages=(cmake g++ make libglm-dev libtinygltf-dev nlohmann-json3-dev libcli11-dev googletest libgtest-dev
-          libbenchmark-dev libassimp-dev libvulkan-dev mesa-vulkan-drivers glslang-tools vulkan-validationlayers time ccache
+          libbenchmark-dev libassimp-dev libvulkan-dev mesa-vulkan-drivers glslang-tools vulkan-validationlayers libstb-dev time ccache
           blender python3-numpy)  # blender: the FBX test-data script and the Blender pose check (CTest blender_pose_check)
 if [ "${1:-}" = "--fuzz" ]; then
   # libFuzzer and the sanitizer runtimes are in libclang-rt-N-dev, only a recommendation of clang-N

@@ -9,5 +9,8 @@ void register_inspect(CLI::App& app);
 void register_match(CLI::App& app);
 void register_retarget(CLI::App& app);
 void register_bake(CLI::App& app);
+#ifdef CHAINSHIFT_WITH_RENDER
+void register_preview(CLI::App& app);  // built with the renderer (cmake/render.cmake)
+#endif
 
 }  // namespace chainshift::cli

@@ -63,6 +63,9 @@ int main(int argc, char** argv) {
   chainshift::cli::register_match(app);
   chainshift::cli::register_retarget(app);
   chainshift::cli::register_bake(app);
+#ifdef CHAINSHIFT_WITH_RENDER
+  chainshift::cli::register_preview(app);
+#endif
 
   if (argc < 2) return usage_error("a subcommand is required (one of " + subcommand_list(app) + ")", "");
   const std::string first = argv[1];

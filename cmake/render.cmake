@@ -1,0 +1,63 @@
+# The offscreen preview renderer: chainshift_render (src/render, include/chainshift/render.h), a
+# client of chainshift_io and chainshift_gpu (it draws on the retargeter's device), never a
+# dependency of core. Its GLSL shaders, shaders/render/*.{vert,frag,comp}, are compiled to SPIR-V by
+# glslangValidator and embedded as cmake/gpu.cmake does for shaders/retarget.comp. Images: stb_image
+# and stb_image_write (Debian libstb-dev). Needs chainshift_gpu; without it or stb the renderer, the
+# `preview` subcommand and render_tests are skipped (an error under CI=true).
+if(NOT TARGET chainshift_gpu)
+  return()
+endif()
+find_path(CHAINSHIFT_STB_INCLUDE_DIR stb_image_write.h PATH_SUFFIXES stb)
+find_library(CHAINSHIFT_STB_LIBRARY stb)
+if(NOT CHAINSHIFT_STB_INCLUDE_DIR OR NOT CHAINSHIFT_STB_LIBRARY)
+  message(${CHAINSHIFT_GPU_MISSING} "chainshift: stb not found (package libstb-dev): skipping chainshift_render, preview and render_tests")
+  return()
+endif()
+
+set(CHAINSHIFT_RENDER_SHADER_DIR ${CMAKE_CURRENT_BINARY_DIR}/generated/shaders/render)
+file(MAKE_DIRECTORY ${CHAINSHIFT_RENDER_SHADER_DIR})
+file(GLOB CHAINSHIFT_RENDER_SHADERS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/shaders/render/*.vert
+     ${CMAKE_CURRENT_SOURCE_DIR}/shaders/render/*.frag ${CMAKE_CURRENT_SOURCE_DIR}/shaders/render/*.comp)
+file(GLOB CHAINSHIFT_RENDER_SHADER_INCLUDES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/shaders/render/*.h)
+set(CHAINSHIFT_RENDER_SHADER_HEADERS)
+foreach(shader ${CHAINSHIFT_RENDER_SHADERS})
+  get_filename_component(name ${shader} NAME_WE)
+  get_filename_component(ext ${shader} EXT)
+  string(SUBSTRING ${ext} 1 -1 ext)
+  set(header ${CHAINSHIFT_RENDER_SHADER_DIR}/${name}_${ext}_spv.h)
+  add_custom_command(
+    OUTPUT ${header}
+    COMMAND ${CHAINSHIFT_GLSLANG_VALIDATOR} -V --target-env vulkan1.0 --vn ${name}_${ext}_spv -o ${header} ${shader}
+    DEPENDS ${shader} ${CHAINSHIFT_RENDER_SHADER_INCLUDES}
+    COMMENT "glslangValidator render/${name}.${ext} -> SPIR-V"
+    VERBATIM)
+  list(APPEND CHAINSHIFT_RENDER_SHADER_HEADERS ${header})
+endforeach()
+add_custom_target(chainshift_render_shaders DEPENDS ${CHAINSHIFT_RENDER_SHADER_HEADERS})
+
+file(GLOB RENDER_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/render/*.cpp)
+add_library(chainshift_render ${RENDER_SOURCES} ${CHAINSHIFT_RENDER_SHADER_HEADERS})
+add_library(chainshift::render ALIAS chainshift_render)
+add_dependencies(chainshift_render chainshift_render_shaders)
+# src/gpu: the move-only Vulkan owners and MappedBuffer (vk_handles.h), shared with the backend.
+target_include_directories(chainshift_render PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src/render ${CMAKE_CURRENT_SOURCE_DIR}/src/gpu
+                           ${CMAKE_CURRENT_SOURCE_DIR}/shaders/render ${CHAINSHIFT_RENDER_SHADER_DIR})
+target_include_directories(chainshift_render SYSTEM PRIVATE ${CHAINSHIFT_STB_INCLUDE_DIR})
+target_link_libraries(chainshift_render PUBLIC chainshift_io chainshift_gpu PRIVATE ${CHAINSHIFT_STB_LIBRARY}
+                      $<BUILD_INTERFACE:chainshift_warnings>)
+
+if(TARGET chainshift)
+  target_link_libraries(chainshift PRIVATE chainshift_render)
+  target_compile_definitions(chainshift PRIVATE CHAINSHIFT_WITH_RENDER=1)
+endif()
+
+if(CHAINSHIFT_BUILD_TESTS)
+  file(GLOB RENDER_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/tests/render/*.cpp)
+  add_executable(render_tests ${RENDER_TESTS})
+  target_link_libraries(render_tests PRIVATE chainshift_render GTest::gtest_main chainshift_warnings)
+  target_compile_definitions(render_tests PRIVATE CHAINSHIFT_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/tests/data"
+    CHAINSHIFT_EXE="$<TARGET_FILE:chainshift>")
+  add_dependencies(render_tests chainshift)
+  gtest_discover_tests(render_tests DISCOVERY_TIMEOUT 60 NO_PRETTY_VALUES PROPERTIES TIMEOUT 300
+                       ENVIRONMENT "XDG_RUNTIME_DIR=${CMAKE_CURRENT_BINARY_DIR}/xdg_runtime")
+endif()

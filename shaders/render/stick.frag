@@ -1,0 +1,8 @@
+#version 450
+layout(push_constant) uniform Push {
+  mat4 view_proj;
+  vec4 color;
+  vec4 viewport_width_px;
+} pc;
+layout(location = 0) out vec4 out_color;
+void main() { out_color = pc.color; }

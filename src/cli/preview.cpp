@@ -1,0 +1,230 @@
+// chainshift preview SOURCE TARGET -o OUT.png [--clip NAME] [--mapping F] [--settings F] [--size WxH]
+//                   [--frames N] [rig options]
+//
+// A contact sheet of a retarget: N frames evenly spread over the clip, each as the source and the
+// target side by side, in two views (three-quarter and side), the frame times labelled. The target
+// is retargeted by the Vulkan backend on the renderer's own device, writing straight into the
+// renderer's pose buffer (no copy through the host); a plan the kernel does not cover is
+// retargeted on the CPU and uploaded, and a note says so. The source is drawn from its own frames.
+#ifdef CHAINSHIFT_WITH_RENDER
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <iostream>
+#include <memory>
+
+#include "chainshift/gpu.h"
+#include "chainshift/io.h"
+#include "chainshift/render.h"
+#include "commands.h"
+#include "common.h"
+#include "rig_options.h"
+
+namespace chainshift::cli {
+
+namespace {
+
+struct PreviewArgs {
+  std::string source, target, output, clip, mapping, settings, weights, size = "256x256";
+  int frames = 6;
+  RigArgs source_rig, target_rig;
+};
+
+struct CellSize {
+  int width = 0, height = 0;
+};
+
+CellSize parse_size(const std::string& text) {
+  const size_t x = text.find_first_of("xX");
+  CellSize s;
+  try {
+    if (x == std::string::npos) throw std::invalid_argument("no x");
+    size_t used = 0;
+    s.width = std::stoi(text.substr(0, x), &used);
+    if (used != x) throw std::invalid_argument("width");
+    s.height = std::stoi(text.substr(x + 1), &used);
+    if (used != text.size() - x - 1) throw std::invalid_argument("height");
+  } catch (const std::exception&) {
+    throw UsageError("--size: '" + text + "' is not WIDTHxHEIGHT (e.g. 256x256)");
+  }
+  if (s.width < 32 || s.height < 32 || s.width > 2048 || s.height > 2048)
+    throw UsageError("--size: '" + text + "': each side must be 32 to 2048 pixels");
+  return s;
+}
+
+// Frames [0, n) of `dense` at the given indices.
+DenseClip pick_frames(const DenseClip& dense, const std::vector<int>& frames) {
+  DenseClip out;
+  out.frames = static_cast<int>(frames.size());
+  out.joints = dense.joints;
+  for (int f : frames) {
+    out.times.push_back(dense.times[f]);
+    const auto local = dense.frame(f);
+    out.local.insert(out.local.end(), local.begin(), local.end());
+    out.ancestor_world.push_back(dense.ancestor_world[f]);
+  }
+  return out;
+}
+
+void run_preview(const PreviewArgs& a) {
+  const CellSize cell = parse_size(a.size);
+  if (a.frames > 64) throw UsageError("--frames: " + std::to_string(a.frames) + " is more than 64");
+  if (lower(std::filesystem::path(a.output).extension().string()) != ".png")
+    throw UsageError("--output: '" + a.output + "' must end in .png");
+  RunInputs inputs;
+  inputs.add(a.source, "the source");
+  inputs.add(a.target, "the target");
+  inputs.add(a.mapping, "--mapping");
+  inputs.add(a.settings, "--settings");
+  a.source_rig.add_inputs(inputs, "-source");
+  a.target_rig.add_inputs(inputs, "-target");
+  inputs.check_output(a.output, "the output");
+
+  const auto start = std::chrono::steady_clock::now();
+  const RetargetSettings settings = a.settings.empty() ? RetargetSettings{} : io::read_settings(a.settings).take();
+  const Character source = io::load_character(a.source).take();
+  const Character target = io::load_character(a.target).take();
+  std::shared_ptr<Character> source_reference, target_reference;
+  Rig s = a.source_rig.build(source, source_reference);
+  Rig t = a.target_rig.build(target, target_reference);
+  const ChainMapping mapping =
+      a.mapping.empty() ? match_chains(s, t, parse_weights(a.weights).take()) : io::read_mapping(a.mapping, s, t).take();
+  if (source.clips.empty()) throw Error(a.source + ": has no clips to preview");
+  const Clip& clip = a.clip.empty() ? source.clips[0] : source.clips[find_clip_or_fail(source, a.source, a.clip)];
+  const ClipWork work = prepare_clip(s, t, mapping, settings, clip, a.source, a.target).take();
+  for (const auto& n : work.plan.notes) std::cout << "note: " << n << "\n";
+
+  // N frames evenly over the clip, first and last included.
+  const int total = work.frames.frames;
+  if (total <= 0) throw Error(a.source + ": clip '" + clip.name + "' has no frames");
+  const int n = std::min(a.frames, total);
+  std::vector<int> frames;
+  for (int k = 0; k < n; ++k)
+    frames.push_back(n == 1 ? 0 : static_cast<int>(std::lround(static_cast<double>(k) * (total - 1) / (n - 1))));
+  const DenseClip source_frames = pick_frames(work.frames, frames);
+
+  gpu::ContextOptions context_options;
+  context_options.graphics = true;
+  context_options.pipeline_cache_path = default_pipeline_cache_path();
+  gpu::Context context = gpu::Context::create(context_options).take();
+  gpu::RetargeterOptions retargeter_options;
+  retargeter_options.log = [](const std::string& m) { std::cout << "note: " << m << "\n"; };
+  gpu::VulkanRetargeter retargeter = gpu::VulkanRetargeter::create(context, retargeter_options).take();
+  render::RendererOptions render_options;
+  render_options.width = cell.width;
+  render_options.height = cell.height;
+  render::Renderer renderer = render::Renderer::create(context, render_options).take();
+  const io::CharacterMeshes source_meshes = io::read_meshes(source).take();
+  const io::CharacterMeshes target_meshes = io::read_meshes(target).take();
+  const int source_index = renderer.add_character(source.skeleton, source_meshes).take();
+  const int target_index = renderer.add_character(target.skeleton, target_meshes).take();
+  renderer.upload_clip(source_index, source_frames).take();
+
+  const int plan = retargeter.add_plan(work.plan).take();
+  const std::vector<gpu::Job> jobs = {{plan, &source_frames, 0, n}};
+  bool staged = false;
+  if (retargeter.on_gpu(plan)) {
+    renderer.reserve_poses(target_index, n).take();
+    retargeter.stage(jobs, renderer.pose_output(target_index)).take();
+    staged = true;
+  } else {
+    std::vector<DenseClip> out = retargeter.run(jobs).take();
+    renderer.upload_clip(target_index, out[0]).take();
+  }
+
+  // Where to look: the ground below the source's pelvis each frame, and the same point carried into
+  // the target's canonical frame, on the target's floor (the target's own pose stays on the device).
+  const std::vector<glm::mat4> source_world = world_transforms(source.skeleton, source_frames);
+  const size_t source_joints = static_cast<size_t>(source.skeleton.joint_count());
+  auto source_floor = [&](int k) {
+    return render::ground_below(std::span<const glm::mat4>(source_world.data() + k * source_joints, source_joints), s.armature.pelvis,
+                                s.frame.up);
+  };
+  // The target's pelvis moves by the plan's root rule (retarget_frame): the source pelvis's
+  // horizontal displacement from rest, rotated into the target's frame and scaled.
+  const RetargetPlan& p = work.plan;
+  auto target_floor = [&](int k) {
+    const glm::vec3 ps(source_world[k * source_joints + p.source_pelvis][3]);
+    glm::vec3 displacement = ps - p.source_pelvis_rest;
+    displacement -= p.source_up * glm::dot(displacement, p.source_up);
+    glm::vec3 at = p.target_pelvis_rest - p.target_up * glm::dot(p.target_pelvis_rest, p.target_up);
+    if (!p.root_rules.in_place) at += (p.source_to_target * displacement) * (p.pelvis_ratio * p.root_rules.horizontal_scale);
+    return at + p.target_up * p.target_floor;
+  };
+  const float source_extent = std::max(s.frame.height, render::mesh_extent(source_meshes, s.frame));
+  const float target_extent = std::max(t.frame.height, render::mesh_extent(target_meshes, t.frame));
+
+  const render::ViewAngle views[2] = {render::ViewAngle::kThreeQuarter, render::ViewAngle::kSide};
+  const int header = 22;
+  render::Image sheet(n * 2 * cell.width, header + 2 * cell.height, {255, 255, 255, 255});
+  const std::string title = std::filesystem::path(a.source).filename().string() + " (" + clip.name + ") -> " +
+                            std::filesystem::path(a.target).filename().string() + ", " + std::to_string(n) + " of " +
+                            std::to_string(total) + " frames";
+  render::draw_text(sheet, 6, 4, title, {30, 30, 30, 255}, 2);
+  const float aspect = static_cast<float>(cell.width) / static_cast<float>(cell.height);
+  for (int v = 0; v < 2; ++v) {
+    for (int k = 0; k < n; ++k) {
+      for (int side = 0; side < 2; ++side) {
+        const bool is_target = side == 1;
+        const Rig& rig = is_target ? t : s;
+        const glm::vec3 floor = is_target ? target_floor(k) : source_floor(k);
+        render::Scene scene;
+        scene.camera = render::frame_camera(rig.frame, views[v], floor, is_target ? target_extent : source_extent, aspect);
+        scene.grid_center = floor;
+        scene.grid_up = rig.frame.up;
+        scene.grid_spacing = 0.25f * rig.frame.height;
+        render::CharacterDraw draw;
+        draw.character = is_target ? target_index : source_index;
+        draw.pose = k;
+        draw.stick_color = is_target ? glm::vec3(0.1f, 0.35f, 0.8f) : glm::vec3(0.85f, 0.25f, 0.1f);
+        scene.draws.push_back(draw);
+        std::function<Status(VkCommandBuffer)> before;
+        if (staged) before = [&](VkCommandBuffer cmd) { return retargeter.record(cmd); };
+        render::Image image = renderer.render(scene, before).take();
+        if (staged) {
+          retargeter.collect().take();  // finishes the staged batch; its outputs are already in the pose buffer
+          staged = false;
+        }
+        const int x = (2 * k + side) * cell.width, y = header + v * cell.height;
+        render::blit(sheet, image, x, y);
+        char label[96];
+        std::snprintf(label, sizeof(label), "%s  t=%.2fs", is_target ? "target" : "source", source_frames.times[k]);
+        render::draw_text(sheet, x + 4, y + 4, label, {20, 20, 20, 255}, 1);
+        if (k == 0 && side == 0) render::draw_text(sheet, x + 4, y + 14, render::view_angle_name(views[v]), {90, 90, 90, 255}, 1);
+      }
+      // A separator between the frames.
+      if (k > 0) render::fill_rect(sheet, 2 * k * cell.width, header + v * cell.height, 1, cell.height, {170, 170, 170, 255});
+    }
+  }
+  render::write_png(a.output, sheet).take();
+  const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
+  std::printf("contact sheet %dx%d (%d frames x 2 views, cells %dx%d) written to %s in %.0f ms on %s\n", sheet.width, sheet.height, n,
+              cell.width, cell.height, a.output.c_str(), ms, context.device_name().c_str());
+}
+
+}  // namespace
+
+void register_preview(CLI::App& app) {
+  auto a = std::make_shared<PreviewArgs>();
+  CLI::App* sub = app.add_subcommand("preview", "Render a contact sheet of a retarget (Vulkan, offscreen)");
+  add_input_options(sub);
+  sub->add_option("source", a->source, "Source clip file")->required();
+  sub->add_option("target", a->target, "Target character file")->required();
+  sub->add_option("-o,--output", a->output, "Contact sheet PNG to write")->required();
+  sub->add_option("--clip", a->clip, "Source clip to preview (default: the first)");
+  sub->add_option("--mapping", a->mapping, "Mapping JSON (from `chainshift match -o`): used as is");
+  sub->add_option("--settings", a->settings, "Settings JSON: IK per chain, root motion, rest alignment, fps");
+  sub->add_option("--weights", a->weights, "root=..,end=..,dir=..,median=..,length=..,name=..,min=..")->check(weights_value());
+  sub->add_option("--size", a->size, "Size of one view of one character, WIDTHxHEIGHT (default 256x256)");
+  sub->add_option("--frames", a->frames, "Frames across the clip (default 6)")->check(number_at_least(1, true));
+  a->source_rig.add_to(sub, "-source", "source");
+  a->target_rig.add_to(sub, "-target", "target");
+  sub->callback([a] { run_preview(*a); });
+}
+
+}  // namespace chainshift::cli
+
+#endif  // CHAINSHIFT_WITH_RENDER
