@@ -1,4 +1,4 @@
-// chainshift preview SOURCE TARGET -o OUT.png [--clip NAME] [--mapping F] [--settings F] [--size WxH]
+// chainshift preview SOURCE TARGET -o OUT.png|.gif|.mp4 [--clip NAME] [--mapping F] [--settings F] [--size WxH]
 //                   [--frames N] [rig options]
 //
 // A contact sheet of a retarget: N frames evenly spread over the clip, each as the source and the
@@ -6,12 +6,16 @@
 // is retargeted by the Vulkan backend on the renderer's own device, writing straight into the
 // renderer's pose buffer (no copy through the host); a plan the kernel does not cover is
 // retargeted on the CPU and uploaded, and a note says so. The source is drawn from its own frames.
+// OUT.gif / OUT.mp4: an animation of source | target (three-quarter view) through ffmpeg.
 #ifdef CHAINSHIFT_WITH_RENDER
+
+#include <unistd.h>
 
 #include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <iostream>
 #include <memory>
@@ -27,11 +31,34 @@ namespace chainshift::cli {
 
 namespace {
 
+constexpr double kAnimationFps = 30.0;  // an animation's rate when --frames is not given
+
 struct PreviewArgs {
   std::string source, target, output, clip, mapping, settings, weights, size = "256x256";
-  int frames = 6;
+  int frames = 0;  // 0: not given (6 for a contact sheet, the clip at kAnimationFps for an animation)
   RigArgs source_rig, target_rig;
 };
+
+// The first executable `name` in $PATH, or empty.
+std::string find_on_path(const std::string& name) {
+  const char* path = std::getenv("PATH");
+  if (!path) return "";
+  std::string list = path;
+  for (size_t start = 0; start <= list.size();) {
+    const size_t end = std::min(list.find(':', start), list.size());
+    const std::filesystem::path candidate = std::filesystem::path(list.substr(start, end - start)) / name;
+    if (end > start && ::access(candidate.c_str(), X_OK) == 0) return candidate.string();
+    start = end + 1;
+  }
+  return "";
+}
+
+// `text` as one word for /bin/sh.
+std::string shell_quote(const std::string& text) {
+  std::string out = "'";
+  for (char c : text) out += c == '\'' ? std::string("'\\''") : std::string(1, c);
+  return out + "'";
+}
 
 struct CellSize {
   int width = 0, height = 0;
@@ -71,9 +98,16 @@ DenseClip pick_frames(const DenseClip& dense, const std::vector<int>& frames) {
 
 void run_preview(const PreviewArgs& a) {
   const CellSize cell = parse_size(a.size);
-  if (a.frames > 64) throw UsageError("--frames: " + std::to_string(a.frames) + " is more than 64");
-  if (lower(std::filesystem::path(a.output).extension().string()) != ".png")
-    throw UsageError("--output: '" + a.output + "' must end in .png");
+  const std::string ext = lower(std::filesystem::path(a.output).extension().string());
+  if (ext != ".png" && ext != ".gif" && ext != ".mp4")
+    throw UsageError("--output: '" + a.output + "' must end in .png (a contact sheet), .gif or .mp4 (an animation)");
+  const bool animation = ext != ".png";
+  if (!animation && a.frames > 64) throw UsageError("--frames: " + std::to_string(a.frames) + " is more than 64 for a contact sheet");
+  std::string ffmpeg;
+  if (animation) {
+    ffmpeg = find_on_path("ffmpeg");
+    if (ffmpeg.empty()) throw Error(a.output + ": an animation is written through ffmpeg, which is not installed (package ffmpeg)");
+  }
   RunInputs inputs;
   inputs.add(a.source, "the source");
   inputs.add(a.target, "the target");
@@ -97,10 +131,14 @@ void run_preview(const PreviewArgs& a) {
   const ClipWork work = prepare_clip(s, t, mapping, settings, clip, a.source, a.target).take();
   for (const auto& n : work.plan.notes) std::cout << "note: " << n << "\n";
 
-  // N frames evenly over the clip, first and last included.
+  // N frames evenly over the clip, first and last included (an animation without --frames: the
+  // clip at up to kAnimationFps).
   const int total = work.frames.frames;
   if (total <= 0) throw Error(a.source + ": clip '" + clip.name + "' has no frames");
-  const int n = std::min(a.frames, total);
+  const float duration = work.frames.times.back() - work.frames.times.front();
+  int wanted = a.frames > 0 ? a.frames : 6;
+  if (animation && a.frames <= 0) wanted = std::max(1, static_cast<int>(std::ceil(duration * kAnimationFps)) + 1);
+  const int n = std::min(wanted, total);
   std::vector<int> frames;
   for (int k = 0; k < n; ++k)
     frames.push_back(n == 1 ? 0 : static_cast<int>(std::lround(static_cast<double>(k) * (total - 1) / (n - 1))));
@@ -157,6 +195,76 @@ void run_preview(const PreviewArgs& a) {
   const float source_extent = std::max(s.frame.height, render::mesh_extent(source_meshes, s.frame));
   const float target_extent = std::max(t.frame.height, render::mesh_extent(target_meshes, t.frame));
 
+  const float aspect = static_cast<float>(cell.width) / static_cast<float>(cell.height);
+  // One view of one character at frame k; the first render also runs the staged retarget.
+  auto render_cell = [&](int k, render::ViewAngle view, bool is_target) {
+    const Rig& rig = is_target ? t : s;
+    const glm::vec3 floor = is_target ? target_floor(k) : source_floor(k);
+    render::Scene scene;
+    scene.camera = render::frame_camera(rig.frame, view, floor, is_target ? target_extent : source_extent, aspect);
+    scene.grid_center = floor;
+    scene.grid_up = rig.frame.up;
+    scene.grid_spacing = 0.25f * rig.frame.height;
+    render::CharacterDraw draw;
+    draw.character = is_target ? target_index : source_index;
+    draw.pose = k;
+    draw.stick_color = is_target ? glm::vec3(0.1f, 0.35f, 0.8f) : glm::vec3(0.85f, 0.25f, 0.1f);
+    scene.draws.push_back(draw);
+    std::function<Status(VkCommandBuffer)> before;
+    if (staged) before = [&](VkCommandBuffer cmd) { return retargeter.record(cmd); };
+    render::Image image = renderer.render(scene, before).take();
+    if (staged) {
+      retargeter.collect().take();  // finishes the staged batch; its outputs are already in the pose buffer
+      staged = false;
+    }
+    return image;
+  };
+  auto label = [&](render::Image& image, int x, int y, int k, bool is_target) {
+    char text[96];
+    std::snprintf(text, sizeof(text), "%s  t=%.2fs", is_target ? "target" : "source", source_frames.times[k]);
+    render::draw_text(image, x + 4, y + 4, text, {20, 20, 20, 255}, 1);
+  };
+
+  if (animation) {
+    // Frames of source | target (three-quarter view) as PNGs in a temporary folder, then ffmpeg.
+    const std::filesystem::path folder = std::filesystem::temp_directory_path() /
+                                         ("chainshift_preview_" + std::to_string(static_cast<long long>(::getpid())));
+    std::filesystem::remove_all(folder);
+    std::filesystem::create_directories(folder);
+    struct RemoveFolder {
+      std::filesystem::path path;
+      ~RemoveFolder() {
+        std::error_code ec;
+        std::filesystem::remove_all(path, ec);
+      }
+    } remove_later{folder};
+    for (int k = 0; k < n; ++k) {
+      render::Image frame(2 * cell.width, cell.height, {255, 255, 255, 255});
+      for (int side = 0; side < 2; ++side) {
+        render::blit(frame, render_cell(k, render::ViewAngle::kThreeQuarter, side == 1), side * cell.width, 0);
+        label(frame, side * cell.width, 0, k, side == 1);
+      }
+      char name[32];
+      std::snprintf(name, sizeof(name), "%06d.png", k);
+      render::write_png((folder / name).string(), frame).take();
+    }
+    const double fps = n > 1 && duration > 0.0f ? (n - 1) / static_cast<double>(duration) : kAnimationFps;
+    char rate[32];
+    std::snprintf(rate, sizeof(rate), "%.4f", fps);
+    // GIF: a palette made from the frames themselves; MP4: H.264, even sides, yuv420p for players.
+    const std::string filter = ext == ".gif" ? "split[a][b];[a]palettegen[p];[b][p]paletteuse"
+                                             : "pad=ceil(iw/2)*2:ceil(ih/2)*2,format=yuv420p";
+    const std::string command = shell_quote(ffmpeg) + " -y -loglevel error -framerate " + rate + " -i " +
+                                shell_quote((folder / "%06d.png").string()) + " -vf " + shell_quote(filter) +
+                                (ext == ".mp4" ? " -c:v libx264 -movflags +faststart" : "") + " " + shell_quote(a.output);
+    const int rc = std::system(command.c_str());
+    if (rc != 0) throw Error(a.output + ": ffmpeg failed (exit status " + std::to_string(rc) + ")", ErrorCode::kIo);
+    const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
+    std::printf("animation %dx%d, %d frames at %.2f fps written to %s in %.0f ms on %s\n", 2 * cell.width, cell.height, n, fps,
+                a.output.c_str(), ms, context.device_name().c_str());
+    return;
+  }
+
   const render::ViewAngle views[2] = {render::ViewAngle::kThreeQuarter, render::ViewAngle::kSide};
   const int header = 22;
   render::Image sheet(n * 2 * cell.width, header + 2 * cell.height, {255, 255, 255, 255});
@@ -164,35 +272,12 @@ void run_preview(const PreviewArgs& a) {
                             std::filesystem::path(a.target).filename().string() + ", " + std::to_string(n) + " of " +
                             std::to_string(total) + " frames";
   render::draw_text(sheet, 6, 4, title, {30, 30, 30, 255}, 2);
-  const float aspect = static_cast<float>(cell.width) / static_cast<float>(cell.height);
   for (int v = 0; v < 2; ++v) {
     for (int k = 0; k < n; ++k) {
       for (int side = 0; side < 2; ++side) {
-        const bool is_target = side == 1;
-        const Rig& rig = is_target ? t : s;
-        const glm::vec3 floor = is_target ? target_floor(k) : source_floor(k);
-        render::Scene scene;
-        scene.camera = render::frame_camera(rig.frame, views[v], floor, is_target ? target_extent : source_extent, aspect);
-        scene.grid_center = floor;
-        scene.grid_up = rig.frame.up;
-        scene.grid_spacing = 0.25f * rig.frame.height;
-        render::CharacterDraw draw;
-        draw.character = is_target ? target_index : source_index;
-        draw.pose = k;
-        draw.stick_color = is_target ? glm::vec3(0.1f, 0.35f, 0.8f) : glm::vec3(0.85f, 0.25f, 0.1f);
-        scene.draws.push_back(draw);
-        std::function<Status(VkCommandBuffer)> before;
-        if (staged) before = [&](VkCommandBuffer cmd) { return retargeter.record(cmd); };
-        render::Image image = renderer.render(scene, before).take();
-        if (staged) {
-          retargeter.collect().take();  // finishes the staged batch; its outputs are already in the pose buffer
-          staged = false;
-        }
         const int x = (2 * k + side) * cell.width, y = header + v * cell.height;
-        render::blit(sheet, image, x, y);
-        char label[96];
-        std::snprintf(label, sizeof(label), "%s  t=%.2fs", is_target ? "target" : "source", source_frames.times[k]);
-        render::draw_text(sheet, x + 4, y + 4, label, {20, 20, 20, 255}, 1);
+        render::blit(sheet, render_cell(k, views[v], side == 1), x, y);
+        label(sheet, x, y, k, side == 1);
         if (k == 0 && side == 0) render::draw_text(sheet, x + 4, y + 14, render::view_angle_name(views[v]), {90, 90, 90, 255}, 1);
       }
       // A separator between the frames.
@@ -213,13 +298,17 @@ void register_preview(CLI::App& app) {
   add_input_options(sub);
   sub->add_option("source", a->source, "Source clip file")->required();
   sub->add_option("target", a->target, "Target character file")->required();
-  sub->add_option("-o,--output", a->output, "Contact sheet PNG to write")->required();
+  sub->add_option("-o,--output", a->output,
+                  "OUT.png: a contact sheet; OUT.gif or OUT.mp4: an animation of both side by side (through ffmpeg)")
+      ->required();
   sub->add_option("--clip", a->clip, "Source clip to preview (default: the first)");
   sub->add_option("--mapping", a->mapping, "Mapping JSON (from `chainshift match -o`): used as is");
   sub->add_option("--settings", a->settings, "Settings JSON: IK per chain, root motion, rest alignment, fps");
   sub->add_option("--weights", a->weights, "root=..,end=..,dir=..,median=..,length=..,name=..,min=..")->check(weights_value());
   sub->add_option("--size", a->size, "Size of one view of one character, WIDTHxHEIGHT (default 256x256)");
-  sub->add_option("--frames", a->frames, "Frames across the clip (default 6)")->check(number_at_least(1, true));
+  sub->add_option("--frames", a->frames,
+                  "Frames evenly over the clip (default: 6 on a contact sheet, at most 64; the clip at 30 fps in an animation)")
+      ->check(number_at_least(1, true));
   a->source_rig.add_to(sub, "-source", "source");
   a->target_rig.add_to(sub, "-target", "target");
   sub->callback([a] { run_preview(*a); });

@@ -18,6 +18,7 @@
 #include <gtest/gtest.h>
 
 #include "../loaded_rig.h"
+#include "../test_files.h"
 #include "../test_util.h"
 #include "chainshift/device.h"
 #include "chainshift/gpu.h"
@@ -120,6 +121,8 @@ class Render : public ::testing::Test {
     auto stored = render::read_png(reference);
     ASSERT_TRUE(stored.ok()) << stored.error().what();
     const render::ImageDifference d = render::compare_images(image, stored.value(), kTolerance);
+    std::printf("%s: %.4f %% of the pixels differ by more than %d, largest difference %d\n", name.c_str(), d.fraction_over * 100,
+                kTolerance, d.max_difference);
     EXPECT_LE(d.fraction_over, kAllowedFraction) << name << ": " << d.fraction_over * 100 << " % of the pixels differ by more than "
                                                  << kTolerance << " (largest " << d.max_difference << "); rendered: " << actual;
   }
@@ -286,6 +289,9 @@ TEST_F(Render, GpuPaletteRendersLikeTheCpuReference) {
     EXPECT_GT(coverage(cpu_image.value()), 0.05) << "frame " << f;
     // Per channel 24 of 255 on all but 0.1 % of the pixels (a sub-pixel shift of an edge).
     const render::ImageDifference d = render::compare_images(gpu_image.value(), cpu_image.value(), kTolerance);
+    const render::ImageDifference any = render::compare_images(gpu_image.value(), cpu_image.value(), 0);
+    std::printf("frame %d: GPU vs CPU palette: %.4f %% of the pixels differ at all, %.4f %% by more than %d, largest %d\n", f,
+                any.fraction_over * 100, d.fraction_over * 100, kTolerance, d.max_difference);
     EXPECT_LE(d.fraction_over, 0.001) << "frame " << f << ": " << d.fraction_over * 100 << " % differ, largest " << d.max_difference;
   }
 }
@@ -308,6 +314,28 @@ TEST_F(Render, PreviewWritesAContactSheetOfTheAskedSize) {
   EXPECT_EQ(sheet.height, 22 + 2 * 128);
   EXPECT_GT(coverage(sheet), 0.05);
   std::filesystem::remove(out);
+}
+
+// OUT.gif and OUT.mp4 through ffmpeg (skipped without it, a failure under CI=true).
+TEST_F(Render, PreviewWritesAnimations) {
+  if (std::system("command -v ffmpeg >/dev/null 2>&1") != 0) {
+    if (in_ci()) FAIL() << "CI=true and ffmpeg is not installed (scripts/setup.sh installs it)";
+    GTEST_SKIP() << "ffmpeg not installed";
+  }
+  const std::string inputs = data_path("cmu_01_01.bvh") + " " + data_path("RobotExpressive.glb");
+  for (const std::string ext : {".gif", ".mp4"}) {
+    const std::string out = (std::filesystem::temp_directory_path() / ("chainshift_preview_test" + ext)).string();
+    std::filesystem::remove(out);
+    ASSERT_EQ(run("preview " + inputs + " --frames 5 --size 64x64 -o " + out), 0) << ext;
+    ASSERT_TRUE(std::filesystem::exists(out)) << out;
+    const std::string head = testing::read_all(out).substr(0, 12);
+    if (ext == ".gif") {
+      EXPECT_EQ(head.substr(0, 6), "GIF89a");
+    } else {
+      EXPECT_EQ(head.substr(4, 4), "ftyp");
+    }
+    std::filesystem::remove(out);
+  }
 }
 
 TEST_F(Render, PreviewUsageErrors) {
