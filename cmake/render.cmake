@@ -50,6 +50,9 @@ if(TARGET chainshift)
   target_link_libraries(chainshift PRIVATE chainshift_render)
   target_compile_definitions(chainshift PRIVATE CHAINSHIFT_WITH_RENDER=1)
 endif()
+if(TARGET cli_tests)  # the README test expects the preview subcommand
+  target_compile_definitions(cli_tests PRIVATE CHAINSHIFT_WITH_RENDER=1)
+endif()
 
 if(CHAINSHIFT_BUILD_TESTS)
   file(GLOB RENDER_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/tests/render/*.cpp)
@@ -60,4 +63,17 @@ if(CHAINSHIFT_BUILD_TESTS)
   add_dependencies(render_tests chainshift)
   gtest_discover_tests(render_tests DISCOVERY_TIMEOUT 60 NO_PRETTY_VALUES PROPERTIES TIMEOUT 300
                        ENVIRONMENT "XDG_RUNTIME_DIR=${CMAKE_CURRENT_BINARY_DIR}/xdg_runtime")
+endif()
+
+# Preview throughput (bench/render_bench.cpp); CTest runs one short pass to keep it working.
+if(CHAINSHIFT_BUILD_BENCH AND TARGET chainshift)
+  add_executable(render_bench bench/render_bench.cpp)
+  target_link_libraries(render_bench PRIVATE chainshift_render chainshift_warnings)
+  target_compile_definitions(render_bench PRIVATE CHAINSHIFT_BENCH_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/tests/data"
+    CHAINSHIFT_EXE="$<TARGET_FILE:chainshift>")
+  add_dependencies(render_bench chainshift)
+  if(CHAINSHIFT_BUILD_TESTS AND NOT CHAINSHIFT_SANITIZE)
+    add_test(NAME bench_render_runs COMMAND render_bench ${CMAKE_CURRENT_SOURCE_DIR}/tests/data --frames 12 --size 128)
+    set_tests_properties(bench_render_runs PROPERTIES TIMEOUT 120 ENVIRONMENT "XDG_RUNTIME_DIR=${CMAKE_CURRENT_BINARY_DIR}/xdg_runtime")
+  endif()
 endif()
