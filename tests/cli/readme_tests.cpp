@@ -64,7 +64,11 @@ TEST(CliReadme, CommandsSectionListsEveryFlagOfEveryHelp) {
   const std::set<std::string> in_readme = long_flags(section);
 
   const std::vector<std::string> subs = subcommands();
+#ifdef CHAINSHIFT_WITH_RENDER
+  EXPECT_EQ(subs, (std::vector<std::string>{"inspect", "match", "retarget", "bake", "preview"}));
+#else
   EXPECT_EQ(subs, (std::vector<std::string>{"inspect", "match", "retarget", "bake"}));
+#endif
   std::set<std::string> in_help;
   for (const std::string& sub : subs) {
     const RunResult r = run_chainshift({sub, "--help"});
