@@ -61,8 +61,21 @@ if(CHAINSHIFT_BUILD_TESTS)
   target_compile_definitions(render_tests PRIVATE CHAINSHIFT_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/tests/data"
     CHAINSHIFT_EXE="$<TARGET_FILE:chainshift>")
   add_dependencies(render_tests chainshift)
-  gtest_discover_tests(render_tests DISCOVERY_TIMEOUT 60 NO_PRETTY_VALUES PROPERTIES TIMEOUT 300
-                       ENVIRONMENT "XDG_RUNTIME_DIR=${CMAKE_CURRENT_BINARY_DIR}/xdg_runtime")
+  gtest_discover_tests(render_tests DISCOVERY_TIMEOUT 60 NO_PRETTY_VALUES PROPERTIES TIMEOUT 300)
+  # The environment, as cmake/gpu.cmake sets it for gpu_tests (a CTest include file: discovery
+  # flattens list-valued properties). Under the sanitizers, without leak detection: lavapipe's
+  # graphics pipelines keep two allocations (112 bytes) made from JIT code, which LeakSanitizer
+  # cannot attribute to the driver's library (no frames to suppress by); ASan's other checks and
+  # UBSan stay on, and a Vulkan object we forget is reported by the validation layer at
+  # vkDestroyDevice, which fails the tests.
+  set(CHAINSHIFT_RENDER_TEST_ENV "XDG_RUNTIME_DIR=${CMAKE_CURRENT_BINARY_DIR}/xdg_runtime")
+  if(CHAINSHIFT_SANITIZE)
+    list(APPEND CHAINSHIFT_RENDER_TEST_ENV "ASAN_OPTIONS=detect_leaks=0:abort_on_error=1")
+  endif()
+  set(CHAINSHIFT_RENDER_ENV_FILE ${CMAKE_CURRENT_BINARY_DIR}/render_tests_environment.cmake)
+  file(WRITE ${CHAINSHIFT_RENDER_ENV_FILE}
+       "if(DEFINED render_tests_TESTS)\n  set_tests_properties(\${render_tests_TESTS} PROPERTIES ENVIRONMENT [==[${CHAINSHIFT_RENDER_TEST_ENV}]==])\nendif()\n")
+  set_property(DIRECTORY APPEND PROPERTY TEST_INCLUDE_FILES ${CHAINSHIFT_RENDER_ENV_FILE})
 endif()
 
 # Preview throughput (bench/render_bench.cpp); CTest runs one short pass to keep it working.

@@ -137,7 +137,8 @@ class Renderer {
   Result<int> add_character(const Skeleton& skeleton, const io::CharacterMeshes& meshes);
   int joint_count(int character) const;
 
-  // Makes room for `poses` pose slots of the character (keeps nothing of the old ones).
+  // Makes room for `poses` pose slots of the character (keeps nothing of the old ones, and replaces
+  // the buffer: call it before taking pose_output() for a retargeter's stage()).
   Status reserve_poses(int character, int poses);
   // CPU upload: frame f of `clip` into slot f (reserve_poses(clip.frames) first if needed). Each
   // frame's ancestor_world is folded into the root, so an animated ancestor shows.
