@@ -161,11 +161,13 @@ void run_preview(const PreviewArgs& a) {
   const int target_index = renderer.add_character(target.skeleton, target_meshes).take();
   renderer.upload_clip(source_index, source_frames).take();
 
+  // The target is retargeted over the whole clip, as retarget does (planting needs every frame of a
+  // contact); the sheet shows the picked frames of it.
   const int plan = retargeter.add_plan(work.plan).take();
-  const std::vector<gpu::Job> jobs = {{plan, &source_frames, 0, n}};
+  const std::vector<gpu::Job> jobs = {{plan, &work.frames, 0, total, &work.contacts}};
   bool staged = false;
   if (retargeter.on_gpu(plan)) {
-    renderer.reserve_poses(target_index, n).take();
+    renderer.reserve_poses(target_index, total).take();
     retargeter.stage(jobs, renderer.pose_output(target_index)).take();
     staged = true;
   } else {
@@ -207,7 +209,7 @@ void run_preview(const PreviewArgs& a) {
     scene.grid_spacing = 0.25f * rig.frame.height;
     render::CharacterDraw draw;
     draw.character = is_target ? target_index : source_index;
-    draw.pose = k;
+    draw.pose = is_target ? frames[static_cast<size_t>(k)] : k;
     draw.stick_color = is_target ? glm::vec3(0.1f, 0.35f, 0.8f) : glm::vec3(0.85f, 0.25f, 0.1f);
     scene.draws.push_back(draw);
     std::function<Status(VkCommandBuffer)> before;
