@@ -76,8 +76,9 @@
 // (frame count, source ancestor base, plant base or CS_NO_PLANT, 0)
 #define CS_JOB_SLOTS 2
 // Planting (plant_targets() of the job's frames, its chains reduced to those the plan packs): per
-// frame of the job, per packed IK chain, one vec4 (landing point, weight) from the plant base on.
-// A job whose contacts plant nothing has no table.
+// frame of the job, per packed IK chain, one vec4 (landing point, weight) from the plant base on,
+// then one vec4 (the body's shift before IK, 0): chain count + 1 vec4 per frame. A job whose
+// contacts plant nothing has no table.
 #define CS_NO_PLANT (-1)
 // Source and output poses: per joint per frame, CS_TRANSFORM_SLOTS vec4: (T, 0), R (x, y, z, w), (S, 0).
 #define CS_TRANSFORM_SLOTS 3

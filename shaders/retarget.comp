@@ -221,6 +221,14 @@ void follow_controls(int control_i, int control_f, int control_count) {
 
 // Foot contact (RetargetPlan::root_rules.foot_contact): the pelvis moves along up so the lowest
 // foot, each measured from its rest height, is as high above the floor as the source's (scaled).
+// The pelvis moves by `shift` (world); everything below it moves without turning.
+void move_pelvis(int target_pelvis, vec3 shift) {
+  const mat4 pw = parent_world(target_pelvis);
+  lt[target_pelvis] += (inverse(pw) * vec4(shift, 0.0)).xyz;
+  tw3[target_pelvis] = mat4x3(affine_mul(pw, out_matrix(target_pelvis)));
+  refresh_below(target_pelvis);
+}
+
 void ground_feet(int control_i, int control_f, int control_count, int source_feet_i, int source_feet_count,
                  int source_foot_rest_f, int target_feet_i, int target_feet_count, int target_foot_rest_f, vec3 source_up,
                  vec3 target_up, float source_floor, float target_floor, float vertical_ratio, int target_pelvis) {
@@ -231,11 +239,7 @@ void ground_feet(int control_i, int control_f, int control_count, int source_fee
   for (int k = 0; k < target_feet_count; ++k)
     t_low = min(t_low, dot(pos_of(target_world(packed_int(target_feet_i, k))), target_up) - packed_float(target_foot_rest_f, k));
   const float want = target_floor + (s_low - source_floor) * vertical_ratio;
-  const mat4 pw = parent_world(target_pelvis);
-  const vec3 shift = target_up * (want - t_low);
-  lt[target_pelvis] += (inverse(pw) * vec4(shift, 0.0)).xyz;
-  tw3[target_pelvis] = mat4x3(affine_mul(pw, out_matrix(target_pelvis)));
-  refresh_below(target_pelvis);
+  move_pelvis(target_pelvis, target_up * (want - t_low));
 }
 
 void main() {
@@ -350,6 +354,17 @@ void main() {
                 target_feet_count, target_foot_rest_f, source_up, target_up, source_floor, target_floor,
                 pelvis_ratio * vertical_scale, target_pelvis);
 
+  // Planted feet carry the body (follow_plants): the pelvis moves horizontally by the shift that
+  // plant_targets found (the row's last entry), before IK.
+  const int plant_row = job2.z == CS_NO_PLANT ? 0 : job2.z + frame * (chain_count + 1);
+  if (job2.z != CS_NO_PLANT) {
+    const vec3 shift = plant[plant_row + chain_count].xyz;
+    if (shift != vec3(0.0)) {
+      move_pelvis(target_pelvis, shift);
+      follow_controls(control_i, control_f, control_count);
+    }
+  }
+
   // Chain-goal scaling and FABRIK, chains in hierarchy order (those whose solve flag is set).
   vec3 points[kMaxChainNodes];
   float lengths[kMaxChainNodes];
@@ -359,7 +374,7 @@ void main() {
     const ivec4 cb = plan_i[chain_i + CS_CHAIN_I_SLOTS * ci + 1];  // virtual-end control, iterations, anchor, solve
     if (cb.w == 0) continue;
     solved = true;
-    const vec4 planted = job2.z == CS_NO_PLANT ? vec4(0.0) : plant[job2.z + frame * chain_count + ci];
+    const vec4 planted = job2.z == CS_NO_PLANT ? vec4(0.0) : plant[plant_row + ci];
     // A contact-anchored goal is the imitated end itself: unplanted, the chain keeps its imitated pose.
     if (cb.z == CS_ANCHOR_CONTACT && planted.w <= 0.0) continue;
     const vec4 fa = plan_f[chain_f + CS_CHAIN_F_SLOTS * ci];       // length ratio, source end rest height, target end rest height, d

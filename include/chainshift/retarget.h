@@ -62,6 +62,12 @@ struct RootMotionSettings {
   // of the foot, CesiumMan's sits under the ankle) otherwise leaves a target floating or sinking by
   // 5-10 % of its height. Not applied between two files of the same rig, where the pelvis rule is exact.
   bool foot_contact = true;
+  // Planted feet carry the body (beyond the method): while feet are planted the pelvis moves
+  // horizontally by the planted feet's weighted mean distance from where they landed, so a held foot
+  // is reached by moving the body rather than by bending the leg; each new contact lands where the
+  // moved body puts the foot, and the move fades (half-life 0.25 s) while no foot is planted. The
+  // path then follows the target's own strides instead of the source's scaled one.
+  bool follow_plants = true;
 };
 
 struct RetargetSettings {
@@ -179,6 +185,7 @@ struct RetargetPlan {
   // Root motion and foot contact, resolved from RootMotionSettings by apply_settings().
   struct RootRules {
     bool foot_contact = false;  // the setting, and not one rig in two files, and feet on both sides
+    bool follow_plants = true;
     bool in_place = false;
     float horizontal_scale = 1.0f, vertical_scale = 1.0f;
   };
@@ -249,13 +256,16 @@ Result<DenseClip> retarget_clip(const RetargetPlan& plan, const DenseClip& sourc
 // a contact.
 bool plants(const RetargetPlan& plan, const std::vector<FootContact>& contacts);
 
-// The planting table retarget_clip uses with `contacts` (the GPU backend uploads it): per frame f
-// and IK chain c (plan.ik_chains order), entry [f * ik_chains.size() + c] is (landing point, w): the
-// point in the target's world where the chain's end stays during a contact of its source end, and
-// the weight in [0, 1] by which its goal moves there horizontally (0: not planted this frame;
-// chains without `plant` are 0 throughout). Contacts outside the clip's frames, and those whose
-// source foot slides further than 0.1 of the source's height, are left out. `source` must fit the
-// plan (the checks of retarget_clip); frames x chains entries.
+// The planting table retarget_clip uses with `contacts` (the GPU backend uploads it): one row of
+// plant_row(plan) entries per frame f. For IK chain c (plan.ik_chains order), entry
+// [f * plant_row(plan) + c] is (landing point, w): the point in the target's world where the chain's
+// end stays during a contact of its source end, and the weight in [0, 1] by which its goal moves
+// there horizontally (0: not planted this frame; chains without `plant` are 0 throughout). The
+// row's last entry, [f * plant_row(plan) + ik_chains.size()], is (shift, 0): the horizontal move of
+// the pelvis, in the target's world, before IK (root_rules.follow_plants; 0 without it). Contacts
+// outside the clip's frames, and those whose source foot slides further than 0.1 of the source's
+// height, are left out. `source` must fit the plan (the checks of retarget_clip).
+inline size_t plant_row(const RetargetPlan& plan) { return plan.ik_chains.size() + 1; }
 std::vector<glm::vec4> plant_targets(const RetargetPlan& plan, const DenseClip& source, const std::vector<FootContact>& contacts);
 
 // The source floor for a clip under FloorMode::kClip: the 5th percentile of its lowest joint.

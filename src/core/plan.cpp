@@ -657,6 +657,7 @@ void apply_settings(RetargetPlan& plan, const RetargetSettings& settings) {
   }
   const RootMotionSettings& rm = settings.root;
   plan.root_rules.foot_contact = rm.foot_contact && !plan.same_rig && !plan.target_feet.empty() && !plan.source_feet.empty();
+  plan.root_rules.follow_plants = rm.follow_plants;
   plan.root_rules.in_place = rm.in_place;
   plan.root_rules.horizontal_scale = rm.horizontal_scale;
   plan.root_rules.vertical_scale = rm.vertical_scale;

@@ -486,8 +486,17 @@ void finish_frame(const RetargetPlan& plan, bool contact, const glm::mat4* sw, c
       set_local(c.joint, pw);
     }
   };
+  // The pelvis moves by `shift` (world); everything below it moves without turning.
+  auto move_pelvis = [&](const glm::vec3& shift) {
+    const int pj = plan.target_pelvis;
+    const glm::mat4& pw = parent_world(plan, tw, pj);
+    out[pj].translation += glm::vec3(glm::inverse(pw) * glm::vec4(shift, 0.0f));
+    tl[pj] = local_matrix(out[pj]);
+    t.update(pj, pw);
+    refresh_translations_below(plan, t, pj);
+  };
   // Foot contact: the pelvis moves along up so the lowest foot (each from its rest height) is as high
-  // above the floor as the source's (scaled); everything below it moves without turning.
+  // above the floor as the source's (scaled).
   auto ground_feet = [&] {
     follow_controls();
     float s_low = 3.4e38f, t_low = 3.4e38f;
@@ -496,16 +505,17 @@ void finish_frame(const RetargetPlan& plan, bool contact, const glm::mat4* sw, c
     for (size_t k = 0; k < plan.target_feet.size(); ++k)
       t_low = std::min(t_low, glm::dot(pos(tw[plan.target_feet[k]]), plan.target_up) - plan.target_foot_rest[k]);
     const float want = plan.target_floor + (s_low - plan.source_floor) * plan.pelvis_ratio * plan.root_rules.vertical_scale;
-    const int pj = plan.target_pelvis;
-    const glm::mat4& pw = parent_world(plan, tw, pj);
-    const glm::vec3 shift = plan.target_up * (want - t_low);
-    out[pj].translation += glm::vec3(glm::inverse(pw) * glm::vec4(shift, 0.0f));
-    tl[pj] = local_matrix(out[pj]);
-    t.update(pj, pw);
-    refresh_translations_below(plan, t, pj);
+    move_pelvis(plan.target_up * (want - t_low));
   };
   if (contact) ground_feet();
   else if (!plan.attachments.empty()) follow_controls();
+  // Planted feet carry the body (follow_plants): the pelvis moves horizontally by the shift that
+  // plant_targets found, so a held foot is reached by moving the body, not by bending the leg (IK is
+  // left the difference between two planted feet).
+  if (plant && plant[plan.ik_chains.size()] != glm::vec4(0.0f)) {
+    move_pelvis(glm::vec3(plant[plan.ik_chains.size()]));
+    follow_controls();
+  }
   // Chain-goal scaling and IK, chains in hierarchy order.
   bool solved = false;
   for (size_t ci = 0; ci < plan.ik_chains.size(); ++ci) {
@@ -575,9 +585,12 @@ void finish_frame(const RetargetPlan& plan, bool contact, const glm::mat4* sw, c
 }
 
 // Frames source[0..3] (repeats allowed) side by side; writes out[k] for k < count.
-// `plant[k]`: per IK chain, the landing point and weight of frame k (or null: no planting).
+// `plant[k]`: frame k's row of plant_targets (or null: no planting). `late_only`: only the joints
+// whose world transform the frame reads after imitation (target_world_late: the pelvis, feet, IK
+// chains, controls and their ancestors) are evaluated and written.
 void evaluate_frames(const RetargetPlan& plan, const Transform* const source[kLanes], const glm::mat4* const source_ancestor[kLanes],
-                     Transform* const out[kLanes], int count, FrameScratch& sc, const glm::vec4* const plant[kLanes] = nullptr) {
+                     Transform* const out[kLanes], int count, FrameScratch& sc, const glm::vec4* const plant[kLanes] = nullptr,
+                     bool late_only = false) {
   const int nt = plan.target_joints;
   // Sizes: checked by the public entry points (retarget_frame, retarget_clip: validate()).
   const LaneScratch l = lane_scratch(plan, sc);
@@ -615,6 +628,7 @@ void evaluate_frames(const RetargetPlan& plan, const Transform* const source[kLa
   Transform* const pelvis_lanes[kLanes] = {&pelvis[0], &pelvis[1], &pelvis[2], &pelvis[3]};
   // Imitation with target FK; the root (pelvis translation) first.
   for (int j = 0; j < nt; ++j) {
+    if (late_only && !plan.target_world_late[j]) continue;
     const int parent = plan.target_parents[j];
     const float* pw = parent >= 0 ? target_world(parent) : target_ancestor;
     const int d = plan.driver[j];
@@ -692,6 +706,9 @@ void evaluate_frames(const RetargetPlan& plan, const Transform* const source[kLa
     if (!chain.solve) continue;
     for (int k = 0; k < count; ++k)
       lane_ik[k] = lane_ik[k] || chain.anchor != Anchor::kContact || (plant && plant[k] && plant[k][ci].w > 0.0f);
+  }
+  for (int k = 0; k < count; ++k) {
+    lane_ik[k] = lane_ik[k] || (plant && plant[k] && plant[k][plan.ik_chains.size()] != glm::vec4(0.0f));
   }
   const bool ik = lane_ik[0] || lane_ik[1] || lane_ik[2] || lane_ik[3];
   const bool contact = plan.root_rules.foot_contact;
@@ -798,49 +815,113 @@ namespace {
 // Source contacts that slide further than this (character heights) are not planted: the source's feet
 // slide by 0.001-0.042 in cmu_01_01's contacts, KayKit's in-place Walking_A stance feet by 0.19-0.31.
 constexpr float kPlantMaxSlide = 0.1f;
+// The body's shift toward planted feet fades with this half-life (seconds) while no foot is planted
+// (follow_plants; 0.1, 0.25 and 1.0 s gave the same quality table within 0.02 deg).
+constexpr float kFollowHalfLife = 0.25f;
 
 }  // namespace
 
 // A contact of a planting chain's source end lands where the unplanted evaluation puts the chain's
-// end at the contact's first frame; the weight rises over blend_frames frames after it and falls
-// over those before its last frame.
+// end at the contact's first frame, moved by the body's shift then; the weight rises over
+// blend_frames frames after it and falls over those before its last frame. The body's shift (row
+// entry nc): the planted ends' weighted mean distance to their landing points, carried over frames
+// with fewer planted feet and fading while none is planted.
 std::vector<glm::vec4> plant_targets(const RetargetPlan& plan, const DenseClip& source, const std::vector<FootContact>& contacts) {
-  const size_t nc = plan.ik_chains.size();
-  std::vector<glm::vec4> table(static_cast<size_t>(source.frames) * nc, glm::vec4(0.0f));
-  FrameScratch scratch;
-  scratch.reserve(plan);
-  std::vector<Transform> pose(plan.target_joints);
-  std::vector<glm::mat4> world(plan.target_joints);
+  const size_t nc = plan.ik_chains.size(), row = plant_row(plan);
+  const int frames = source.frames;
+  std::vector<glm::vec4> table(static_cast<size_t>(frames) * row, glm::vec4(0.0f));
+  struct Planted {
+    size_t chain;
+    const FootContact* contact;
+    int end;
+    glm::vec3 landed;
+  };
+  std::vector<Planted> planted;
+  std::vector<std::uint8_t> needed(static_cast<size_t>(frames), 0);
   for (size_t ci = 0; ci < nc; ++ci) {
     const auto& chain = plan.ik_chains[ci];
     if (!chain.plant || chain.count <= 0) continue;
     const int end = chain.virtual_control >= 0 ? plan.controls[chain.virtual_control].joint : plan.ik_joints[chain.first + chain.count - 1];
     for (const FootContact& c : contacts) {
-      if (c.joint != chain.source_end || c.first < 0 || c.last >= source.frames || c.first > c.last) continue;
-      // Where the unplanted evaluation puts the chain's end at frame f.
-      auto end_at = [&](int f) {
-        const Transform* lane[kLanes] = {source.frame(f).data(), nullptr, nullptr, nullptr};
-        lane[1] = lane[2] = lane[3] = lane[0];
-        const glm::mat4* ancestor[kLanes] = {&source.ancestor_world[f], &source.ancestor_world[f], &source.ancestor_world[f],
-                                             &source.ancestor_world[f]};
-        Transform* const to[kLanes] = {pose.data(), nullptr, nullptr, nullptr};
-        evaluate_frames(plan, lane, ancestor, to, 1, scratch);
-        for (int j = 0; j < plan.target_joints; ++j) {
-          const int p = plan.target_parents[j];
-          world[j] = (p >= 0 ? world[p] : plan.target_ancestor[0]) * pose[j].matrix();
-        }
-        return glm::vec3(world[end][3]);
-      };
+      if (c.joint != chain.source_end || c.first < 0 || c.last >= frames || c.first > c.last) continue;
       // A foot that slides through its contact on the source (an in-place clip's stance foot,
       // carried back under a still root) has nowhere to stay: it is not planted.
       if (c.slide > kPlantMaxSlide) continue;
-      const glm::vec3 landed = end_at(c.first);
-      const float ramp = static_cast<float>(chain.blend_frames + 1);
-      for (int f = c.first; f <= c.last; ++f) {
-        const float w = std::min({1.0f, static_cast<float>(f - c.first + 1) / ramp, static_cast<float>(c.last - f + 1) / ramp});
-        table[static_cast<size_t>(f) * nc + ci] = glm::vec4(landed, w);
+      planted.push_back({ci, &c, end, glm::vec3(0.0f)});
+      std::fill(needed.begin() + c.first, needed.begin() + c.last + 1, std::uint8_t{1});
+    }
+  }
+  if (planted.empty()) return table;
+  // Where the unplanted evaluation puts each planting chain's end, on every planted frame, four
+  // frames at a time.
+  std::vector<glm::vec3> ends(static_cast<size_t>(frames) * nc, glm::vec3(0.0f));
+  {
+    FrameScratch scratch;
+    scratch.reserve(plan);
+    const size_t nt = static_cast<size_t>(plan.target_joints);
+    std::vector<Transform> pose(kLanes * nt);
+    std::vector<glm::mat4> world(nt);
+    // FK of the ends' ancestors only (parents come before their children).
+    std::vector<int> fk;
+    {
+      std::vector<std::uint8_t> on(nt, 0);
+      for (const Planted& pl : planted)
+        for (int j = pl.end; j >= 0 && !on[j]; j = plan.target_parents[j]) on[j] = 1;
+      for (size_t j = 0; j < nt; ++j)
+        if (on[j]) fk.push_back(static_cast<int>(j));
+    }
+    std::vector<int> list;
+    for (int f = 0; f < frames; ++f)
+      if (needed[f]) list.push_back(f);
+    for (size_t i = 0; i < list.size(); i += kLanes) {
+      const int count = static_cast<int>(std::min<size_t>(kLanes, list.size() - i));
+      const Transform* lane[kLanes];
+      const glm::mat4* ancestor[kLanes];
+      Transform* to[kLanes];
+      for (int k = 0; k < kLanes; ++k) {
+        const int f = list[i + std::min(k, count - 1)];
+        lane[k] = source.frame(f).data();
+        ancestor[k] = &source.ancestor_world[f];
+        to[k] = pose.data() + k * nt;
+      }
+      evaluate_frames(plan, lane, ancestor, to, count, scratch, nullptr, true);
+      for (int k = 0; k < count; ++k) {
+        const Transform* p = pose.data() + k * nt;
+        for (int j : fk) {
+          const int parent = plan.target_parents[j];
+          world[j] = (parent >= 0 ? world[parent] : plan.target_ancestor[0]) * p[j].matrix();
+        }
+        for (const Planted& pl : planted) ends[static_cast<size_t>(list[i + k]) * nc + pl.chain] = glm::vec3(world[pl.end][3]);
       }
     }
+  }
+  // The body's shift, carried from frame to frame: a new contact lands where the shifted body puts
+  // its foot, so the shift never jumps.
+  const bool follow = plan.root_rules.follow_plants;
+  glm::vec3 shift(0.0f);
+  for (int f = 0; f < frames; ++f) {
+    glm::vec3 sum(0.0f);
+    float weight = 0.0f;
+    for (Planted& pl : planted) {
+      const FootContact& c = *pl.contact;
+      if (f < c.first || f > c.last) continue;
+      const glm::vec3 end = ends[static_cast<size_t>(f) * nc + pl.chain];
+      if (f == c.first) pl.landed = end + shift;
+      const float ramp = static_cast<float>(plan.ik_chains[pl.chain].blend_frames + 1);
+      const float w = std::min({1.0f, static_cast<float>(f - c.first + 1) / ramp, static_cast<float>(c.last - f + 1) / ramp});
+      table[static_cast<size_t>(f) * row + pl.chain] = glm::vec4(pl.landed, w);
+      glm::vec3 d = pl.landed - end;
+      d -= plan.target_up * glm::dot(d, plan.target_up);
+      sum += d * w;
+      weight += w;
+    }
+    if (!follow) continue;
+    // Fewer than one foot's worth of weight: the rest of the shift is carried, fading while no foot
+    // is planted.
+    const float dt = f > 0 ? std::max(0.0f, source.times[f] - source.times[f - 1]) : 0.0f;
+    const float fade = std::exp2(-dt / kFollowHalfLife);
+    shift = weight >= 1.0f ? sum / weight : sum + (1.0f - weight) * fade * shift;
+    table[static_cast<size_t>(f) * row + nc] = glm::vec4(shift, 0.0f);
   }
   return table;
 }
@@ -864,7 +945,6 @@ Result<DenseClip> retarget_clip(const RetargetPlan& plan, const DenseClip& sourc
   out.ancestor_world.assign(out.frames, plan.target_ancestor[0]);
   std::vector<glm::vec4> plant;
   if (contacts && plants(plan, *contacts)) plant = plant_targets(plan, source, *contacts);
-  const size_t nc = plan.ik_chains.size();
   int workers = threads > 0 ? threads : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
   workers = std::max(1, std::min(workers, out.frames / 16 + 1));
   const size_t nt = static_cast<size_t>(out.joints);
@@ -885,7 +965,7 @@ Result<DenseClip> retarget_clip(const RetargetPlan& plan, const DenseClip& sourc
         source_local[k] = source.frame(frame).data();
         ancestor[k] = &source.ancestor_world[frame];
         to[k] = out.local.data() + (f + k) * nt;  // only the first `count` are written
-        planted[k] = plant.empty() ? nullptr : plant.data() + static_cast<size_t>(frame) * nc;
+        planted[k] = plant.empty() ? nullptr : plant.data() + static_cast<size_t>(frame) * plant_row(plan);
       }
       evaluate_frames(plan, source_local, ancestor, to, count, scratch, plant.empty() ? nullptr : planted);
     }

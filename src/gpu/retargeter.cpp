@@ -507,8 +507,10 @@ struct VulkanRetargeter::Impl {
       const VkDeviceSize a = static_cast<VkDeviceSize>(r.count) * sizeof(glm::mat4);
       const VkDeviceSize o = static_cast<VkDeviceSize>(r.count) * plan.target_joints * kTransformBytes;
       VkDeviceSize p = 0;
-      if (r.contacts)
+      if (r.contacts) {
+        p = static_cast<VkDeviceSize>(r.count) * sizeof(glm::vec4);  // the body's shift
         for (const auto& chain : plan.ik_chains) p += chain.solve ? static_cast<VkDeviceSize>(r.count) * sizeof(glm::vec4) : 0;
+      }
       if (s > limit || a > limit || o > limit || p > limit)
         throw Error("job " + std::to_string(k) + ": " + std::to_string(std::max({s, a, o, p})) +
                     " bytes of frames exceed the device's storage buffer range; split the job");
@@ -663,11 +665,15 @@ struct VulkanRetargeter::Impl {
       const RetargetPlan& p = plans[r.plan].plan;
       const std::vector<glm::vec4> table = plant_targets(p, *r.source, *r.contacts);
       const size_t nc = p.ik_chains.size();
-      if (plant.size() > 0x7fffffff - static_cast<size_t>(r.count) * nc) throw Error("batch too large for 32-bit shader indices; split it");
+      if (plant.size() > 0x7fffffff - static_cast<size_t>(r.count) * (nc + 1)) throw Error("batch too large for 32-bit shader indices; split it");
       plant_base[c] = static_cast<int>(plant.size());
-      for (int f = r.first; f < r.first + r.count; ++f)
+      // Per frame: pack_plan's chains (those that solve), then the body's shift.
+      for (int f = r.first; f < r.first + r.count; ++f) {
+        const glm::vec4* row = table.data() + static_cast<size_t>(f) * plant_row(p);
         for (size_t ci = 0; ci < nc; ++ci)
-          if (p.ik_chains[ci].solve) plant.push_back(table[static_cast<size_t>(f) * nc + ci]);  // pack_plan's chains
+          if (p.ik_chains[ci].solve) plant.push_back(row[ci]);
+        plant.push_back(row[nc]);
+      }
     }
     out_base.clear();
     VkDeviceSize out_transforms = 0;

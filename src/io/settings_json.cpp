@@ -186,11 +186,11 @@ class SettingsReader {
         const float v = number_of(value, at);
         if (v < 0.0f) fail(at, "must not be negative");
         (key == "horizontal_scale" ? r.horizontal_scale : r.vertical_scale) = v;
-      } else if (key == "in_place" || key == "foot_contact") {
+      } else if (key == "in_place" || key == "foot_contact" || key == "follow_plants") {
         if (!value.is_boolean()) fail(at, "must be true or false, not " + std::string(value.type_name()));
-        (key == "in_place" ? r.in_place : r.foot_contact) = value.get<bool>();
+        (key == "in_place" ? r.in_place : key == "foot_contact" ? r.foot_contact : r.follow_plants) = value.get<bool>();
       } else {
-        fail(at, "unknown key (expected floor, horizontal_scale, vertical_scale, in_place or foot_contact)");
+        fail(at, "unknown key (expected floor, horizontal_scale, vertical_scale, in_place, foot_contact or follow_plants)");
       }
     }
     return r;

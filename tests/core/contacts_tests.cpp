@@ -257,5 +257,73 @@ TEST(Planting, PlantedFeetStayWhereTheyLandedAndTheBlendIsContinuous) {
   EXPECT_LE(worst_jump_planted, worst_jump_free + 0.02f * h);
 }
 
+
+// Planted feet carry the body (RootMotionSettings::follow_plants): on a frame with one foot fully
+// planted and no other, the pose is the imitated one moved horizontally (every joint's world
+// rotation unchanged, the leg not bent) and the foot is where it landed; without follow_plants the
+// same frames bend the leg. The chibi KayKit mannequin, whose imitated feet drift most.
+TEST(Planting, PlantedFeetCarryTheBodyInsteadOfBendingTheLeg) {
+  const auto s = testing::load("cmu_01_01.bvh");
+  const auto t = testing::load("kaykit_mannequin/manny_med_mod.gltf");
+  const ChainMapping m = match_chains(s->rig, t->rig);
+  const ClipWork work = prepare_clip(s->rig, t->rig, m, {}, s->character.clips[0], "cmu", "kaykit").take();
+  RetargetSettings off_settings;
+  off_settings.root.follow_plants = false;
+  const ClipWork off = prepare_clip(s->rig, t->rig, m, off_settings, s->character.clips[0], "cmu", "kaykit").take();
+  const RetargetPlan& plan = work.plan;
+  ASSERT_TRUE(plan.root_rules.follow_plants);
+  ASSERT_FALSE(off.plan.root_rules.follow_plants);
+  const std::vector<glm::vec4> table = plant_targets(plan, work.frames, work.contacts);
+  const DenseClip carried = retarget_clip(plan, work.frames, 0, &work.contacts).take();
+  const DenseClip bent = retarget_clip(off.plan, off.frames, 0, &off.contacts).take();
+  const DenseClip free = retarget_clip(plan, work.frames).take();
+  const Skeleton& ts = t->character.skeleton;
+  const auto wc = world_transforms(ts, carried), wb = world_transforms(ts, bent), wf = world_transforms(ts, free);
+  const int nt = plan.target_joints;
+  const size_t row = plant_row(plan), nc = plan.ik_chains.size();
+  const float h = t->rig.frame.height;
+  auto turn = [&](const std::vector<glm::mat4>& w, int f, int j) {
+    const glm::mat3 a(w[static_cast<size_t>(f) * nt + j]), b(wf[static_cast<size_t>(f) * nt + j]);
+    float d = 0.0f;
+    for (int c = 0; c < 3; ++c) d = std::max(d, glm::length(glm::normalize(a[c]) - glm::normalize(b[c])));
+    return d;
+  };
+  int single = 0;
+  float worst_carried = 0.0f, worst_bent = 0.0f, worst_hold = 0.0f, worst_pelvis_jump = 0.0f, worst_free_jump = 0.0f;
+  for (int f = 0; f < work.frames.frames; ++f) {
+    const glm::vec4* r = table.data() + static_cast<size_t>(f) * row;
+    int full = -1, others = 0;
+    for (size_t ci = 0; ci < nc; ++ci) {
+      if (r[ci].w >= 1.0f && full < 0) full = static_cast<int>(ci);
+      else if (r[ci].w > 0.0f) ++others;
+    }
+    if (f > 0) {
+      const int p = plan.target_pelvis;
+      auto at = [&](const std::vector<glm::mat4>& w, int g) { return glm::vec3(w[static_cast<size_t>(g) * nt + p][3]); };
+      worst_pelvis_jump = std::max(worst_pelvis_jump, glm::length(at(wc, f) - at(wc, f - 1)));
+      worst_free_jump = std::max(worst_free_jump, glm::length(at(wf, f) - at(wf, f - 1)));
+    }
+    if (full < 0 || others > 0) continue;
+    ++single;
+    for (int j = 0; j < nt; ++j) {
+      worst_carried = std::max(worst_carried, turn(wc, f, j));
+      worst_bent = std::max(worst_bent, turn(wb, f, j));
+    }
+    const auto& chain = plan.ik_chains[full];
+    const int end = plan.ik_joints[chain.first + chain.count - 1];
+    glm::vec3 d = glm::vec3(wc[static_cast<size_t>(f) * nt + end][3]) - glm::vec3(r[full]);
+    d -= plan.target_up * glm::dot(d, plan.target_up);
+    worst_hold = std::max(worst_hold, glm::length(d) / h);
+  }
+  std::printf("%d frames with one foot planted: joint axes off the imitated pose by at most %.2e carried, %.2e bent; foot "
+              "%.2e of height from its landing point; pelvis frame-to-frame jump %.4f carried, %.4f free (of height)\n",
+              single, worst_carried, worst_bent, worst_hold, worst_pelvis_jump / h, worst_free_jump / h);
+  ASSERT_GT(single, 100);
+  EXPECT_LE(worst_carried, 1e-4f);  // the imitated pose, moved
+  EXPECT_GE(worst_bent, 0.05f);     // without follow_plants the leg bends to reach the plant
+  EXPECT_LE(worst_hold, 1e-4f);
+  EXPECT_LE(worst_pelvis_jump, worst_free_jump + 0.02f * h);  // the carried body never jumps
+}
+
 }  // namespace
 }  // namespace chainshift
