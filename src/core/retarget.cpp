@@ -856,9 +856,38 @@ std::vector<glm::vec4> plant_targets(const RetargetPlan& plan, const DenseClip& 
   // frames at a time.
   std::vector<glm::vec3> ends(static_cast<size_t>(frames) * nc, glm::vec3(0.0f));
   {
-    FrameScratch scratch;
-    scratch.reserve(plan);
+    // The planted ends depend on the legs only: a copy of the plan reduced to the joints they (and
+    // foot contact, controls and attachments) read, without IK.
     const size_t nt = static_cast<size_t>(plan.target_joints);
+    RetargetPlan legs = plan;
+    {
+      std::vector<std::uint8_t> target(nt, 0), source(static_cast<size_t>(plan.source_joints), 0);
+      auto above_target = [&](int j) {
+        for (; j >= 0 && !target[j]; j = plan.target_parents[j]) target[j] = 1;
+      };
+      auto above_source = [&](int j) {
+        for (; j >= 0 && !source[j]; j = plan.source_parents[j]) source[j] = 1;
+      };
+      above_target(plan.target_pelvis);
+      for (int j : plan.target_feet) above_target(j);
+      for (const Planted& pl : planted) above_target(pl.end);
+      for (const auto& c : plan.controls) above_target(c.joint), above_target(c.limb);
+      for (const auto& a : plan.attachments) above_target(a.joint), above_target(a.to);
+      above_source(plan.source_pelvis);
+      for (int j : plan.source_feet) above_source(j);
+      for (size_t j = 0; j < nt; ++j)
+        if (target[j]) above_source(plan.driver[j]), above_source(plan.chord_to[j]);
+      legs.target_world_late = target;
+      legs.source_fk_joints.clear();
+      for (int j = 0; j < plan.source_joints; ++j)
+        if (source[j]) legs.source_fk_joints.push_back(j);
+      legs.source_drivers.clear();
+      for (int d : plan.source_drivers)
+        if (source[d]) legs.source_drivers.push_back(d);
+      for (auto& c : legs.ik_chains) c.solve = false;
+    }
+    FrameScratch scratch;
+    scratch.reserve(legs);
     std::vector<Transform> pose(kLanes * nt);
     std::vector<glm::mat4> world(nt);
     // FK of the ends' ancestors only (parents come before their children).
@@ -884,7 +913,7 @@ std::vector<glm::vec4> plant_targets(const RetargetPlan& plan, const DenseClip& 
         ancestor[k] = &source.ancestor_world[f];
         to[k] = pose.data() + k * nt;
       }
-      evaluate_frames(plan, lane, ancestor, to, count, scratch, nullptr, true);
+      evaluate_frames(legs, lane, ancestor, to, count, scratch, nullptr, true);
       for (int k = 0; k < count; ++k) {
         const Transform* p = pose.data() + k * nt;
         for (int j : fk) {
