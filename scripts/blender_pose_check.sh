@@ -1,9 +1,11 @@
 #!/usr/bin/env bash
-# Blender plays what chainshift writes (issue 14 item 3, in part): retargets three bundled pairs
-# (an FBX clip file onto CesiumMan as .glb, the CMU BVH onto RobotExpressive as .glb with its 14
-# clips, the Fox's Run onto the Wolf as .gltf), imports each output in Blender (`blender -b`) and
-# compares the new action's pose at five key times with numpy forward kinematics of the file, to
-# 1e-4 of height (scripts/blender_pose_check.py). Usage: scripts/blender_pose_check.sh [BUILD_DIR]
+# Blender plays what chainshift writes (issue 14 item 3): bakes the bundled pairs (the CMU BVH and
+# the Fox's three clips onto CesiumMan, RobotExpressive and the Wolf) as .glb, .gltf and .bvh, and
+# retargets an FBX clip file onto CesiumMan; then imports every output in one headless Blender
+# session (its glTF and BVH importers) and compares each new action's pose at five key times with
+# numpy forward kinematics of the file, to 1e-4 of height, plus bones, action, frame range, BVH
+# frame rate and glTF meshes and materials (scripts/blender_pose_check.py).
+# Usage: scripts/blender_pose_check.sh [BUILD_DIR]
 # Exit 0: all agree; 1: a pose differs or a step failed; 2: no blender (a failure under CI=true).
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -20,10 +22,11 @@ trap 'rm -rf "$out"' EXIT
 data=tests/data
 "$build/chainshift" retarget "$data/fbx/kaykit_movement_cm_z.fbx" "$data/cesiumman/CesiumMan.gltf" -o "$out/walk_on_cesium.glb" \
   --clip 'Rig_Medium|Rig_Medium|Walking_A_Rig_Medium' >/dev/null
-"$build/chainshift" retarget "$data/cmu_01_01.bvh" "$data/RobotExpressive.glb" -o "$out/cmu_on_robot.glb" >/dev/null
-"$build/chainshift" retarget "$data/Fox.glb" "$data/quaternius/Wolf.glb" -o "$out/run_on_wolf.gltf" --clip Run >/dev/null
-status=0
-nice -n 10 "$python" scripts/blender_pose_check.py "$out/walk_on_cesium.glb" 'Rig_Medium|Rig_Medium|Walking_A_Rig_Medium' || status=1
-nice -n 10 "$python" scripts/blender_pose_check.py "$out/cmu_on_robot.glb" cmu_01_01 || status=1
-nice -n 10 "$python" scripts/blender_pose_check.py "$out/run_on_wolf.gltf" Run || status=1
-exit $status
+reports=()
+for format in glb gltf bvh; do
+  "$build/chainshift" bake --source "$data/cmu_01_01.bvh" "$data/Fox.glb" \
+    --target "$data/cesiumman/CesiumMan.gltf" "$data/RobotExpressive.glb" "$data/quaternius/Wolf.glb" \
+    --out "$out/$format" --format "$format" --json "$out/$format.json" >/dev/null
+  reports+=(--report "$out/$format.json")
+done
+nice -n 10 "$python" scripts/blender_pose_check.py "$out/walk_on_cesium.glb:Rig_Medium|Rig_Medium|Walking_A_Rig_Medium" "${reports[@]}"
