@@ -288,7 +288,8 @@ TEST(Planting, PlantedFeetCarryTheBodyInsteadOfBendingTheLeg) {
     for (int c = 0; c < 3; ++c) d = std::max(d, glm::length(glm::normalize(a[c]) - glm::normalize(b[c])));
     return d;
   };
-  int single = 0;
+  int single = 0, planted_frames = 0;
+  float worst_reach = 0.0f;
   float worst_carried = 0.0f, worst_bent = 0.0f, worst_hold = 0.0f, worst_pelvis_jump = 0.0f, worst_free_jump = 0.0f;
   for (int f = 0; f < work.frames.frames; ++f) {
     const glm::vec4* r = table.data() + static_cast<size_t>(f) * row;
@@ -302,6 +303,20 @@ TEST(Planting, PlantedFeetCarryTheBodyInsteadOfBendingTheLeg) {
       auto at = [&](const std::vector<glm::mat4>& w, int g) { return glm::vec3(w[static_cast<size_t>(g) * nt + p][3]); };
       worst_pelvis_jump = std::max(worst_pelvis_jump, glm::length(at(wc, f) - at(wc, f - 1)));
       worst_free_jump = std::max(worst_free_jump, glm::length(at(wf, f) - at(wf, f - 1)));
+    }
+    // Every foot at full weight reaches its landing point, with two feet planted too: the body moved,
+    // so no plant is out of the leg's reach (without follow_plants 6 % of them were, by up to 0.029
+    // of height: the knee snapped straight).
+    for (size_t ci = 0; ci < nc; ++ci) {
+      if (r[ci].w < 1.0f) continue;
+      const auto& chain = plan.ik_chains[ci];
+      const int end = plan.ik_joints[chain.first + chain.count - 1];
+      auto miss = [&](const std::vector<glm::mat4>& w) {
+        glm::vec3 d = glm::vec3(w[static_cast<size_t>(f) * nt + end][3]) - glm::vec3(r[ci]);
+        return glm::length(d - plan.target_up * glm::dot(d, plan.target_up)) / h;
+      };
+      worst_reach = std::max(worst_reach, miss(wc));
+      ++planted_frames;
     }
     if (full < 0 || others > 0) continue;
     ++single;
@@ -318,7 +333,9 @@ TEST(Planting, PlantedFeetCarryTheBodyInsteadOfBendingTheLeg) {
   std::printf("%d frames with one foot planted: joint axes off the imitated pose by at most %.2e carried, %.2e bent; foot "
               "%.2e of height from its landing point; pelvis frame-to-frame jump %.4f carried, %.4f free (of height)\n",
               single, worst_carried, worst_bent, worst_hold, worst_pelvis_jump / h, worst_free_jump / h);
+  std::printf("%d chain-frames at full weight: farthest from its landing point %.2e of height\n", planted_frames, worst_reach);
   ASSERT_GT(single, 100);
+  EXPECT_LE(worst_reach, 1e-3f);
   EXPECT_LE(worst_carried, 1e-4f);  // the imitated pose, moved
   EXPECT_GE(worst_bent, 0.05f);     // without follow_plants the leg bends to reach the plant
   EXPECT_LE(worst_hold, 1e-4f);
