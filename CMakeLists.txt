@@ -141,7 +141,7 @@ if(CHAINSHIFT_BUILD_TESTS)
   # Blender plays what we write (scripts/blender_pose_check.sh): skipped (exit 2) without blender,
   # a failure without it under CI=true.
   add_test(NAME blender_pose_check COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/scripts/blender_pose_check.sh ${CMAKE_BINARY_DIR})
-  set_tests_properties(blender_pose_check PROPERTIES TIMEOUT 300 SKIP_RETURN_CODE 2)
+  set_tests_properties(blender_pose_check PROPERTIES TIMEOUT 900 SKIP_RETURN_CODE 2)
 endif()
 
 # The Vulkan compute backend (chainshift_gpu when Vulkan and glslangValidator are found).

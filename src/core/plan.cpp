@@ -396,6 +396,36 @@ RetargetPlan compile(const Rig& source, const Rig& target, const ChainMapping& m
   plan.target_pelvis = target.armature.pelvis;
   plan.driver[plan.target_pelvis] = plan.source_pelvis;
   plan.post[plan.target_pelvis] = glm::normalize(Minv * rotation_of(ts.bind_world[plan.target_pelvis]));
+  // Rest alignment of the pelvis, about the left axis only: the pelvis-to-spine-end line of the
+  // target at rest pitches like the source's (a fox's low hip joint, a mech's tilted body). Turning
+  // it about up or forward would turn the hip line too. The spine: the matched midline child chain
+  // of the root chain that reaches furthest up and forward.
+  if (settings.alignment != RestAlignment::kNone) {
+    int spine = -1;
+    float best = -std::numeric_limits<float>::max();
+    const glm::vec3 tp = world_pos(ts, plan.target_pelvis);
+    for (size_t k = 0; k < mapping.pairs.size(); ++k) {
+      const ChainPair& pair = mapping.pairs[k];
+      if (pair.source_chain <= 0 || pair.target_chain <= 0) continue;
+      if (target.armature.chains[pair.target_chain].parent_chain != 0 || source.armature.chains[pair.source_chain].parent_chain != 0)
+        continue;
+      if (chain_side(target, pair.target_chain) != 0) continue;
+      const glm::vec3 c = target.frame.point(world_pos(ts, target.armature.chains[pair.target_chain].joints.back())) - target.frame.point(tp);
+      if (c.y + c.z > best) best = c.y + c.z, spine = static_cast<int>(k);
+    }
+    if (spine >= 0) {
+      const ChainPair& pair = mapping.pairs[spine];
+      glm::vec3 t = target.frame.direction(world_pos(ts, target.armature.chains[pair.target_chain].joints.back()) - tp);
+      glm::vec3 s = source.frame.direction(world_pos(ss, source.armature.chains[pair.source_chain].joints.back()) -
+                                           world_pos(ss, plan.source_pelvis));
+      t.x = s.x = 0.0f;  // canonical x is left: in the sagittal plane
+      if (glm::length(t) > 0.0f && glm::length(s) > 0.0f) {
+        const glm::quat a = shortest_arc(glm::normalize(t), glm::normalize(s));
+        plan.post[plan.target_pelvis] =
+            glm::normalize(Minv * glm::normalize(glm::inverse(Rt) * a * Rt) * rotation_of(ts.bind_world[plan.target_pelvis]));
+      }
+    }
+  }
 
   for (const ChainPair& pair : mapping.pairs) {
     if (pair.source_chain < 0 || pair.target_chain == 0) continue;
