@@ -43,7 +43,8 @@ struct Image {
   void set(int x, int y, glm::u8vec4 color);
 };
 
-Status write_png(const std::string& path, const Image& image);  // Error naming the path on failure
+// Written atomically (a temporary file in the same folder, then a rename). Error naming the path.
+Status write_png(const std::string& path, const Image& image);
 Result<Image> read_png(const std::string& path);
 
 // Pixels whose largest channel difference exceeds `tolerance` (0..255), and the largest difference.

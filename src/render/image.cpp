@@ -3,11 +3,13 @@
 #include <algorithm>
 #include <cstdlib>
 #include <cstring>
+#include <string>
 
 #include <stb_easy_font.h>
 #include <stb_image.h>
 #include <stb_image_write.h>
 
+#include "chainshift/io.h"
 #include "chainshift/render.h"
 
 namespace chainshift::render {
@@ -28,9 +30,12 @@ void Image::set(int x, int y, glm::u8vec4 color) {
 
 Status write_png(const std::string& path, const Image& image) {
   if (image.width <= 0 || image.height <= 0) return Error(path + ": cannot write an empty image", ErrorCode::kInvalidArgument);
-  if (!stbi_write_png(path.c_str(), image.width, image.height, 4, image.pixels.data(), image.width * 4))
-    return Error(path + ": cannot write the PNG file", ErrorCode::kIo);
-  return ok_status();
+  // Encoded in memory, then written through a temporary file and a rename: no partial PNG is left.
+  std::string bytes;
+  auto append = [](void* context, void* data, int size) { static_cast<std::string*>(context)->append(static_cast<const char*>(data), size); };
+  if (!stbi_write_png_to_func(append, &bytes, image.width, image.height, 4, image.pixels.data(), image.width * 4))
+    return Error(path + ": cannot encode the PNG image", ErrorCode::kIo);
+  return io::write_file_atomically(path, bytes);
 }
 
 Result<Image> read_png(const std::string& path) {
