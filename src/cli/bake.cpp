@@ -77,14 +77,6 @@ std::vector<std::string> expand(const std::vector<std::string>& inputs, const st
   return files;
 }
 
-// A clip name as part of a file name: letters, digits and -._ kept, the rest '_'.
-std::string file_safe(const std::string& name) {
-  std::string out;
-  for (unsigned char c : name) out += (std::isalnum(c) || c == '-' || c == '.' || c == '_') ? static_cast<char>(c) : '_';
-  if (out.empty() || out == "." || out == "..") out = "clip";
-  return out;
-}
-
 struct Shard {
   int index = 0, count = 1;
 };

@@ -136,6 +136,13 @@ int find_clip_or_fail(const Character& character, const std::string& file, const
               (names.empty() ? std::string("it has no clips") : "it has " + quoted_list(names)) + ")");
 }
 
+std::string file_safe(const std::string& name) {
+  std::string out;
+  for (unsigned char c : name) out += (std::isalnum(c) || c == '-' || c == '.' || c == '_') ? static_cast<char>(c) : '_';
+  if (out.empty() || out == "." || out == "..") out = "clip";
+  return out;
+}
+
 std::string unique_clip_name(const std::string& wanted, std::set<std::string>& used) {
   std::string name = wanted;
   for (int k = 1; used.count(name); ++k) name = wanted + "." + std::to_string(k);

@@ -33,6 +33,10 @@ CLI::Validator weights_value();
 // The index of `file`'s clip named `name`; an Error naming the file and listing its clips otherwise.
 int find_clip_or_fail(const Character& character, const std::string& file, const std::string& name);
 
+// A name as part of a file name: letters, digits and -._ kept, the rest '_' (never empty, "." or
+// "..", so never a path of its own).
+std::string file_safe(const std::string& name);
+
 // `wanted`, or `wanted.1`, `wanted.2`, ... : the first not in `used`, which it is then added to.
 std::string unique_clip_name(const std::string& wanted, std::set<std::string>& used);
 

@@ -26,6 +26,7 @@
 #include "commands.h"
 #include "common.h"
 #include "rig_options.h"
+#include "sheet.h"
 
 namespace chainshift::cli {
 
@@ -82,20 +83,6 @@ CellSize parse_size(const std::string& text) {
   return s;
 }
 
-// Frames [0, n) of `dense` at the given indices.
-DenseClip pick_frames(const DenseClip& dense, const std::vector<int>& frames) {
-  DenseClip out;
-  out.frames = static_cast<int>(frames.size());
-  out.joints = dense.joints;
-  for (int f : frames) {
-    out.times.push_back(dense.times[f]);
-    const auto local = dense.frame(f);
-    out.local.insert(out.local.end(), local.begin(), local.end());
-    out.ancestor_world.push_back(dense.ancestor_world[f]);
-  }
-  return out;
-}
-
 void run_preview(const PreviewArgs& a) {
   const CellSize cell = parse_size(a.size);
   const std::string ext = lower(std::filesystem::path(a.output).extension().string());
@@ -138,94 +125,25 @@ void run_preview(const PreviewArgs& a) {
   const float duration = work.frames.times.back() - work.frames.times.front();
   int wanted = a.frames > 0 ? a.frames : 6;
   if (animation && a.frames <= 0) wanted = std::max(1, static_cast<int>(std::ceil(duration * kAnimationFps)) + 1);
-  const int n = std::min(wanted, total);
-  std::vector<int> frames;
-  for (int k = 0; k < n; ++k)
-    frames.push_back(n == 1 ? 0 : static_cast<int>(std::lround(static_cast<double>(k) * (total - 1) / (n - 1))));
-  const DenseClip source_frames = pick_frames(work.frames, frames);
 
   gpu::ContextOptions context_options;
   context_options.graphics = true;
   context_options.pipeline_cache_path = default_pipeline_cache_path();
   gpu::Context context = gpu::Context::create(context_options).take();
-  gpu::RetargeterOptions retargeter_options;
-  retargeter_options.log = [](const std::string& m) { std::cout << "note: " << m << "\n"; };
-  gpu::VulkanRetargeter retargeter = gpu::VulkanRetargeter::create(context, retargeter_options).take();
-  render::RendererOptions render_options;
-  render_options.width = cell.width;
-  render_options.height = cell.height;
-  render::Renderer renderer = render::Renderer::create(context, render_options).take();
-  const io::CharacterMeshes source_meshes = io::read_meshes(source).take();
-  const io::CharacterMeshes target_meshes = io::read_meshes(target).take();
-  const int source_index = renderer.add_character(source.skeleton, source_meshes).take();
-  const int target_index = renderer.add_character(target.skeleton, target_meshes).take();
-  renderer.upload_clip(source_index, source_frames).take();
-
-  // The target is retargeted over the whole clip, as retarget does (planting needs every frame of a
-  // contact); the sheet shows the picked frames of it.
-  const int plan = retargeter.add_plan(work.plan).take();
-  const std::vector<gpu::Job> jobs = {{plan, &work.frames, 0, total, &work.contacts}};
-  bool staged = false;
-  if (retargeter.on_gpu(plan)) {
-    renderer.reserve_poses(target_index, total).take();
-    retargeter.stage(jobs, renderer.pose_output(target_index)).take();
-    staged = true;
-  } else {
-    std::vector<DenseClip> out = retargeter.run(jobs).take();
-    renderer.upload_clip(target_index, out[0]).take();
-  }
-
-  // Where to look: the ground below the source's pelvis each frame, and the same point carried into
-  // the target's canonical frame, on the target's floor (the target's own pose stays on the device).
-  const std::vector<glm::mat4> source_world = world_transforms(source.skeleton, source_frames);
-  const size_t source_joints = static_cast<size_t>(source.skeleton.joint_count());
-  auto source_floor = [&](int k) {
-    return render::ground_below(std::span<const glm::mat4>(source_world.data() + k * source_joints, source_joints), s.armature.pelvis,
-                                s.frame.up);
-  };
-  // The target's pelvis moves by the plan's root rule (retarget_frame): the source pelvis's
-  // horizontal displacement from rest, rotated into the target's frame and scaled.
-  const RetargetPlan& p = work.plan;
-  auto target_floor = [&](int k) {
-    const glm::vec3 ps(source_world[k * source_joints + p.source_pelvis][3]);
-    glm::vec3 displacement = ps - p.source_pelvis_rest;
-    displacement -= p.source_up * glm::dot(displacement, p.source_up);
-    glm::vec3 at = p.target_pelvis_rest - p.target_up * glm::dot(p.target_pelvis_rest, p.target_up);
-    if (!p.root_rules.in_place) at += (p.source_to_target * displacement) * (p.pelvis_ratio * p.root_rules.horizontal_scale);
-    return at + p.target_up * p.target_floor;
-  };
-  const float source_extent = std::max(s.frame.height, render::mesh_extent(source_meshes, s.frame));
-  const float target_extent = std::max(t.frame.height, render::mesh_extent(target_meshes, t.frame));
-
-  const float aspect = static_cast<float>(cell.width) / static_cast<float>(cell.height);
-  // One view of one character at frame k; the first render also runs the staged retarget.
-  auto render_cell = [&](int k, render::ViewAngle view, bool is_target) {
-    const Rig& rig = is_target ? t : s;
-    const glm::vec3 floor = is_target ? target_floor(k) : source_floor(k);
-    render::Scene scene;
-    scene.camera = render::frame_camera(rig.frame, view, floor, is_target ? target_extent : source_extent, aspect);
-    scene.grid_center = floor;
-    scene.grid_up = rig.frame.up;
-    scene.grid_spacing = 0.25f * rig.frame.height;
-    render::CharacterDraw draw;
-    draw.character = is_target ? target_index : source_index;
-    draw.pose = is_target ? frames[static_cast<size_t>(k)] : k;
-    draw.stick_color = is_target ? glm::vec3(0.1f, 0.35f, 0.8f) : glm::vec3(0.85f, 0.25f, 0.1f);
-    scene.draws.push_back(draw);
-    std::function<Status(VkCommandBuffer)> before;
-    if (staged) before = [&](VkCommandBuffer cmd) { return retargeter.record(cmd); };
-    render::Image image = renderer.render(scene, before).take();
-    if (staged) {
-      retargeter.collect().take();  // finishes the staged batch; its outputs are already in the pose buffer
-      staged = false;
-    }
-    return image;
-  };
-  auto label = [&](render::Image& image, int x, int y, int k, bool is_target) {
-    char text[96];
-    std::snprintf(text, sizeof(text), "%s  t=%.2fs", is_target ? "target" : "source", source_frames.times[k]);
-    render::draw_text(image, x + 4, y + 4, text, {20, 20, 20, 255}, 1);
-  };
+  // The target is retargeted over the whole clip on the renderer's device, writing straight into
+  // its pose buffer; the sheet shows the picked frames of it.
+  PairScene pair;
+  pair.source = &source;
+  pair.target = &target;
+  pair.source_rig = &s;
+  pair.target_rig = &t;
+  pair.work = &work;
+  pair.frames = spread_frames(total, wanted);
+  pair.cell_width = cell.width;
+  pair.cell_height = cell.height;
+  pair.log = [](const std::string& m) { std::cout << "note: " << m << "\n"; };
+  PairRenderer view(context, pair);
+  const int n = view.frames();
 
   if (animation) {
     // Frames of source | target (three-quarter view) as PNGs in a temporary folder, then ffmpeg.
@@ -243,8 +161,8 @@ void run_preview(const PreviewArgs& a) {
     for (int k = 0; k < n; ++k) {
       render::Image frame(2 * cell.width, cell.height, {255, 255, 255, 255});
       for (int side = 0; side < 2; ++side) {
-        render::blit(frame, render_cell(k, render::ViewAngle::kThreeQuarter, side == 1), side * cell.width, 0);
-        label(frame, side * cell.width, 0, k, side == 1);
+        render::blit(frame, view.cell(k, render::ViewAngle::kThreeQuarter, side == 1), side * cell.width, 0);
+        view.label(frame, side * cell.width, 0, k, side == 1);
       }
       char name[32];
       std::snprintf(name, sizeof(name), "%06d.png", k);
@@ -268,24 +186,10 @@ void run_preview(const PreviewArgs& a) {
   }
 
   const render::ViewAngle views[2] = {render::ViewAngle::kThreeQuarter, render::ViewAngle::kSide};
-  const int header = 22;
-  render::Image sheet(n * 2 * cell.width, header + 2 * cell.height, {255, 255, 255, 255});
   const std::string title = std::filesystem::path(a.source).filename().string() + " (" + clip.name + ") -> " +
                             std::filesystem::path(a.target).filename().string() + ", " + std::to_string(n) + " of " +
                             std::to_string(total) + " frames";
-  render::draw_text(sheet, 6, 4, title, {30, 30, 30, 255}, 2);
-  for (int v = 0; v < 2; ++v) {
-    for (int k = 0; k < n; ++k) {
-      for (int side = 0; side < 2; ++side) {
-        const int x = (2 * k + side) * cell.width, y = header + v * cell.height;
-        render::blit(sheet, render_cell(k, views[v], side == 1), x, y);
-        label(sheet, x, y, k, side == 1);
-        if (k == 0 && side == 0) render::draw_text(sheet, x + 4, y + 14, render::view_angle_name(views[v]), {90, 90, 90, 255}, 1);
-      }
-      // A separator between the frames.
-      if (k > 0) render::fill_rect(sheet, 2 * k * cell.width, header + v * cell.height, 1, cell.height, {170, 170, 170, 255});
-    }
-  }
+  const render::Image sheet = view.contact_sheet(views, title);
   render::write_png(a.output, sheet).take();
   const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
   std::printf("contact sheet %dx%d (%d frames x 2 views, cells %dx%d) written to %s in %.0f ms on %s\n", sheet.width, sheet.height, n,
