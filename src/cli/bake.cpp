@@ -1,5 +1,5 @@
 // chainshift bake --source FILE_OR_DIR... --target FILE_OR_DIR... --out DIR [--jobs N] [--shard I/N]
-//                 [--json report.json] [--settings F] [--fps N] [--format glb|gltf|bvh] [--device cpu|gpu|auto]
+//                 [--json report.json] [--report DIR] [--settings F] [--fps N] [--format glb|gltf|bvh] [--device cpu|gpu|auto]
 //                 [rig options]
 //
 // Batch retargeting: every clip of every source onto every target, one job per (source, target)
@@ -9,6 +9,7 @@
 // writes over an input of the run (a job that would fails). SIGINT or SIGTERM stops the bake
 // between jobs and between clips: finished outputs and the report are kept, the jobs that did not
 // run are listed, and the exit code is 128 + the signal's number.
+// --report DIR: an HTML page of the finished jobs (report.h), written at the end like the JSON report.
 #include <signal.h>
 #include <unistd.h>
 
@@ -34,6 +35,7 @@
 #include "commands.h"
 #include "common.h"
 #include "device.h"
+#include "report.h"
 #include "rig_options.h"
 
 namespace chainshift::cli {
@@ -44,7 +46,7 @@ namespace fs = std::filesystem;
 
 struct BakeArgs {
   std::vector<std::string> sources, targets;
-  std::string out_dir, report, settings, format = "glb", shard, device = "auto";
+  std::string out_dir, report, report_dir, settings, format = "glb", shard, device = "auto";
   int jobs = 0;
   float fps = -1.0f;  // < 0: not given
   RigArgs source_rig, target_rig;
@@ -114,6 +116,7 @@ struct JobResult {
   };
   std::vector<ClipInfo> clips;
   double ms = 0.0;
+  JobReport report;  // --report: the job's mapping, figures and thumbnail (filled once it is written)
 };
 
 // ---- Interruption (SIGINT, SIGTERM) ----
@@ -226,33 +229,39 @@ struct BakeContext {
   TargetCache targets;
   int clip_threads = 0;
   std::mutex gltf_write;  // .gltf outputs of one target share image file names in DIR
+  std::unique_ptr<ReportWriter> report;  // --report
 };
 
 // A job read, matched and compiled: every clip's plan and dense source frames, then its results.
 struct PreparedJob {
-  std::shared_ptr<const Character> target;
+  std::shared_ptr<const Character> source, target;
+  std::shared_ptr<Character> source_reference, target_reference;  // what the rigs may point into
+  Rig source_rig, target_rig;
+  ChainMapping mapping;
   std::vector<ClipWork> clips;
   std::vector<DenseClip> results;  // per clip, once run
 };
 
 PreparedJob prepare_job(BakeContext& ctx, const Job& job) {
   const BakeArgs& a = ctx.args;
-  const Character source = io::load_character(job.source).take();
+  PreparedJob p;
+  p.source = std::make_shared<const Character>(io::load_character(job.source).take());
+  const Character& source = *p.source;
   const TargetCache::Entry entry = ctx.targets.get(job.target);
   if (!entry.character) throw Error(entry.error);
-  PreparedJob p;
   p.target = entry.character;
   const Character& target = *entry.character;
   if (source.clips.empty()) throw Error(job.source + ": has no clips to retarget");
 
-  std::shared_ptr<Character> source_reference, target_reference;
-  const Rig s = a.source_rig.build(source, source_reference);
-  const Rig t = a.target_rig.build(target, target_reference);
+  p.source_rig = a.source_rig.build(source, p.source_reference);
+  p.target_rig = a.target_rig.build(target, p.target_reference);
+  const Rig& s = p.source_rig;
+  const Rig& t = p.target_rig;
   for (const std::string& name : io::settings_chains_unknown_to(ctx.settings, t))
     throw Error(a.settings + ": settings name unknown target chain '" + name + "' (target " + job.target + ")");
-  const ChainMapping mapping = match_chains(s, t);
+  p.mapping = match_chains(s, t);
   for (const Clip& clip : source.clips)
-    p.clips.push_back(prepare_clip(s, t, mapping, ctx.settings, clip, job.source, job.target).take());
+    p.clips.push_back(prepare_clip(s, t, p.mapping, ctx.settings, clip, job.source, job.target).take());
   return p;
 }
 
@@ -297,6 +306,44 @@ void write_job(BakeContext& ctx, const Job& job, const PreparedJob& p, JobResult
     for (const std::string& out : r.outputs) fs::remove(out, ec);
     r.outputs.clear();
     throw;
+  }
+}
+
+// --report: the written job's mapping, warnings, figures per clip and thumbnail sheet (of its first
+// clip). A thumbnail that fails is a warning on the page, not a failed job.
+void report_job(BakeContext& ctx, const Job& job, const PreparedJob& p, JobResult& r) noexcept {
+  JobReport& report = r.report;
+  try {
+  report.mapping = mapping_rows(p.source_rig, p.target_rig, p.mapping);
+  report.warnings = mapping_warnings(p.source_rig, p.target_rig, p.mapping);
+  std::set<std::string> seen(report.warnings.begin(), report.warnings.end());
+  auto warn = [&](const std::string& w) {
+    if (seen.insert(w).second) report.warnings.push_back(w);
+  };
+  for (const auto& n : p.source->notes) warn(job.source + ": " + n);
+  for (const auto& n : p.target->notes) warn(job.target + ": " + n);
+  for (const ClipWork& clip : p.clips)
+    for (const auto& n : clip.plan.notes) warn(n);
+  for (size_t c = 0; c < p.results.size() && c < r.clips.size(); ++c)
+    report.clips.push_back(measure_clip(p.target->skeleton, p.target_rig, p.clips[c], p.results[c], r.clips[c].name));
+  if (p.results.empty()) return;
+  try {
+    ThumbnailInput in;
+    in.job = job.index;
+    in.source_file = job.source;
+    in.target_file = job.target;
+    in.source = p.source.get();
+    in.target = p.target.get();
+    in.source_rig = &p.source_rig;
+    in.target_rig = &p.target_rig;
+    in.work = &p.clips[0];
+    in.result = &p.results[0];
+    ctx.report->thumbnail(in, &report);
+  } catch (const std::exception& e) {
+    warn(std::string("no thumbnails: ") + e.what());
+  }
+  } catch (const std::exception& e) {
+    report.warnings.push_back(std::string("the report's figures failed: ") + e.what());
   }
 }
 
@@ -345,7 +392,7 @@ void run_bake(const BakeArgs& a) {
   const auto start = std::chrono::steady_clock::now();
   const InterruptHandlers interrupt_handlers;
   const Shard shard = parse_shard(a.shard);
-  BakeContext ctx{a, a.settings.empty() ? RetargetSettings{} : io::read_settings(a.settings).take(), {}, {}, 0, {}};
+  BakeContext ctx{a, a.settings.empty() ? RetargetSettings{} : io::read_settings(a.settings).take(), {}, {}, 0, {}, {}};
   if (a.fps >= 0.0f) ctx.settings.fps = a.fps;
 
   const std::vector<std::string> sources = expand(a.sources, "source");
@@ -371,6 +418,8 @@ void run_bake(const BakeArgs& a) {
     if (!fs::is_directory(folder, ec)) throw Error(a.report + ": report folder '" + folder.string() + "' does not exist");
     ctx.inputs.check_output(a.report, "the report (--json)");
   }
+  // Before any job runs: a report that cannot be written (no renderer, no Vulkan device) is an error now.
+  if (!a.report_dir.empty()) ctx.report = std::make_unique<ReportWriter>(a.report_dir, ctx.inputs);
 
   // Job k = source_index * targets + target_index, over all shards, so every shard numbers alike.
   std::vector<Job> all;
@@ -449,6 +498,7 @@ void run_bake(const BakeArgs& a) {
         }
         write_job(ctx, mine[i], p, results[i]);  // once every clip is done, the job is written whatever comes
         results[i].ran = results[i].ok = true;
+        if (ctx.report) report_job(ctx, mine[i], p, results[i]);
       } catch (const std::exception& e) {
         fail(i, e);
       }
@@ -507,7 +557,10 @@ void run_bake(const BakeArgs& a) {
           first, last,
           [&](size_t i) {
             try {
-              if (prepared[i - first]) write_job(ctx, mine[i], *prepared[i - first], results[i]);
+              if (prepared[i - first]) {
+                write_job(ctx, mine[i], *prepared[i - first], results[i]);
+                if (ctx.report) report_job(ctx, mine[i], *prepared[i - first], results[i]);
+              }
             } catch (const std::exception& e) {
               fail(i, e);
             }
@@ -564,6 +617,34 @@ void run_bake(const BakeArgs& a) {
     j["notes"] = std::vector<std::string>(device_notes.begin(), device_notes.end());
     io::write_file_atomically(a.report, j.dump(2) + "\n").take();
   }
+  if (ctx.report) {
+    std::vector<JobReport> jobs;
+    for (size_t i = 0; i < mine.size(); ++i) {
+      JobReport job = std::move(results[i].report);
+      job.index = mine[i].index;
+      job.source = mine[i].source;
+      job.target = mine[i].target;
+      job.ok = results[i].ok;
+      job.ran = results[i].ran;
+      job.error = results[i].error;
+      job.ms = results[i].ms;
+      job.outputs = results[i].outputs;
+      jobs.push_back(std::move(job));
+    }
+    ReportSummary summary;
+    summary.succeeded = succeeded;
+    summary.failed = failed;
+    summary.not_run = static_cast<int>(not_run.size());
+    summary.total_jobs = static_cast<int>(all.size());
+    if (signal_number != 0) summary.interrupted = signal_name(signal_number);
+    if (shard.count > 1) summary.shard = std::to_string(shard.index) + "/" + std::to_string(shard.count);
+    summary.device = device->description();
+    summary.format = a.format;
+    summary.ms = total_ms;
+    const std::string page = ctx.report->write(jobs, summary);
+    std::printf("report: %s\n", page.c_str());
+    std::fflush(stdout);
+  }
   if (signal_number != 0) {
     std::fprintf(stderr, "chainshift: bake interrupted by %s: job%s %s did not run (%zu of %zu); the outputs of the %d finished job%s are kept%s\n",
                  signal_name(signal_number).c_str(), not_run.size() == 1 ? "" : "s", index_list(not_run).c_str(),
@@ -598,6 +679,12 @@ void register_bake(CLI::App& app) {
                   "Write a JSON report here (atomically): {jobs:[{index, source, target, output, clips:[{name, "
                   "source_clip, frames, output}], ok, ran, error, ms}], succeeded, failed, not_run:[index...], interrupted "
                   "(null, SIGINT or SIGTERM), shard:{index, count}}");
+  sub->add_option("--report", a->report_dir,
+                  "Write a report a person reads into this folder (created if missing): DIR/index.html, one row per "
+                  "job with thumbnails (the preview renderer: needs a Vulkan device), the mapping, quality figures "
+                  "(bone-length drift, foot contacts and sliding against the source, distance to the planting goals), "
+                  "a foot-height chart and warnings; and the thumbnails as DIR/job<k>_*.png. Written at the end, also "
+                  "when interrupted");
   sub->add_option("--settings", a->settings, "Settings JSON (as for retarget)");
   sub->add_option("--fps", a->fps, "Output rate (overrides the settings; 0: the source clip's own frame times)")
       ->check(number_at_least(0.0, false));
