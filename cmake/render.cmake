@@ -38,6 +38,7 @@ add_custom_target(chainshift_render_shaders DEPENDS ${CHAINSHIFT_RENDER_SHADER_H
 file(GLOB RENDER_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/render/*.cpp)
 add_library(chainshift_render ${RENDER_SOURCES} ${CHAINSHIFT_RENDER_SHADER_HEADERS})
 add_library(chainshift::render ALIAS chainshift_render)
+set_target_properties(chainshift_render PROPERTIES EXPORT_NAME render)  # chainshift::render in the package (cmake/install.cmake)
 add_dependencies(chainshift_render chainshift_render_shaders)
 # src/gpu: the move-only Vulkan owners and MappedBuffer (vk_handles.h), shared with the backend.
 target_include_directories(chainshift_render PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src/render ${CMAKE_CURRENT_SOURCE_DIR}/src/gpu

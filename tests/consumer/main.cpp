@@ -12,6 +12,9 @@
 #ifdef CONSUMER_WITH_GPU
 #include "chainshift/gpu.h"
 #endif
+#ifdef CONSUMER_WITH_RENDER
+#include "chainshift/render.h"
+#endif
 
 int main(int argc, char** argv) {
   if (argc != 2) {
@@ -61,6 +64,12 @@ int main(int argc, char** argv) {
   auto context = gpu::Context::create();
   std::printf("consumer: gpu backend linked, device: %s\n",
               context ? context.value().device_name().c_str() : context.error().what());
+#endif
+#ifdef CONSUMER_WITH_RENDER
+  // Likewise the preview renderer: its image drawing (stb's font) runs without a device.
+  chainshift::render::Image image(64, 16, {255, 255, 255, 255});
+  chainshift::render::draw_text(image, 2, 2, "chainshift", {0, 0, 0, 255});
+  std::printf("consumer: render linked, text %d pixels wide\n", chainshift::render::text_width("chainshift"));
 #endif
   if (!same || !finite || matched < 5) {
     std::fprintf(stderr, "consumer: FAILED (same as retarget_clip: %d, finite: %d, matched: %d)\n", same, finite,
