@@ -309,23 +309,29 @@ void write_job(BakeContext& ctx, const Job& job, const PreparedJob& p, JobResult
   }
 }
 
-// --report: the written job's mapping, warnings, figures per clip and thumbnail sheet (of its first
-// clip). A thumbnail that fails is a warning on the page, not a failed job.
-void report_job(BakeContext& ctx, const Job& job, const PreparedJob& p, JobResult& r) noexcept {
+// --report: the written job's mapping, warnings and figures per clip, then its thumbnail sheet (of
+// its first clip). What fails here is a warning on the page, never a failed job: its outputs are
+// written.
+void describe_job(const Job& job, const PreparedJob& p, JobResult& r) {
   JobReport& report = r.report;
-  try {
   report.mapping = mapping_rows(p.source_rig, p.target_rig, p.mapping);
   report.warnings = mapping_warnings(p.source_rig, p.target_rig, p.mapping);
-  std::set<std::string> seen(report.warnings.begin(), report.warnings.end());
-  auto warn = [&](const std::string& w) {
-    if (seen.insert(w).second) report.warnings.push_back(w);
-  };
-  for (const auto& n : p.source->notes) warn(job.source + ": " + n);
-  for (const auto& n : p.target->notes) warn(job.target + ": " + n);
-  for (const ClipWork& clip : p.clips)
-    for (const auto& n : clip.plan.notes) warn(n);
+  std::vector<std::string> notes;
+  for (const auto& n : p.source->notes) notes.push_back(job.source + ": " + n);
+  for (const auto& n : p.target->notes) notes.push_back(job.target + ": " + n);
+  for (const ClipWork& clip : p.clips) notes.insert(notes.end(), clip.plan.notes.begin(), clip.plan.notes.end());
+  for (const std::string& n : notes)
+    if (std::find(report.warnings.begin(), report.warnings.end(), n) == report.warnings.end()) report.warnings.push_back(n);
   for (size_t c = 0; c < p.results.size() && c < r.clips.size(); ++c)
     report.clips.push_back(measure_clip(p.target->skeleton, p.target_rig, p.clips[c], p.results[c], r.clips[c].name));
+}
+
+void report_job(BakeContext& ctx, const Job& job, const PreparedJob& p, JobResult& r) noexcept {
+  try {
+    describe_job(job, p, r);
+  } catch (const std::exception& e) {
+    r.report.warnings.push_back(std::string("the report's figures failed: ") + e.what());
+  }
   if (p.results.empty()) return;
   try {
     ThumbnailInput in;
@@ -338,12 +344,9 @@ void report_job(BakeContext& ctx, const Job& job, const PreparedJob& p, JobResul
     in.target_rig = &p.target_rig;
     in.work = &p.clips[0];
     in.result = &p.results[0];
-    ctx.report->thumbnail(in, &report);
+    ctx.report->thumbnail(in, &r.report);
   } catch (const std::exception& e) {
-    warn(std::string("no thumbnails: ") + e.what());
-  }
-  } catch (const std::exception& e) {
-    report.warnings.push_back(std::string("the report's figures failed: ") + e.what());
+    r.report.warnings.push_back(std::string("no thumbnails: ") + e.what());
   }
 }
 
