@@ -101,7 +101,7 @@ ClipFigures measure_clip(const Skeleton& target_skeleton, const Rig& target, con
   // Per source foot: its contacts, and the target end that follows it over the same frames.
   std::vector<glm::vec4> goals;
   if (plants(plan, work.contacts)) goals = plant_targets(plan, work.frames, work.contacts);
-  const size_t nc = plan.ik_chains.size();
+  const size_t row = plant_row(plan);
   std::vector<int> foot_of_joint(static_cast<size_t>(plan.source_joints), -1);
   for (const FootContact& c : work.contacts) {
     if (c.joint < 0 || c.joint >= plan.source_joints || c.first < 0 || c.last >= result.frames || c.first > c.last) continue;
@@ -125,7 +125,7 @@ ClipFigures measure_clip(const Skeleton& target_skeleton, const Rig& target, con
     foot.target_slide = std::max(foot.target_slide, slide);
     if (goals.empty()) continue;
     for (int fr = c.first; fr <= c.last; ++fr) {
-      const glm::vec4 g = goals[static_cast<size_t>(fr) * nc + chain];
+      const glm::vec4 g = goals[static_cast<size_t>(fr) * row + chain];
       if (g.w < 0.999f) continue;
       const float d = glm::length(horizontal(end_at(end, fr) - glm::vec3(g), up)) / height;
       foot.goal_distance = std::max(foot.goal_distance, d);
@@ -133,7 +133,7 @@ ClipFigures measure_clip(const Skeleton& target_skeleton, const Rig& target, con
   }
 
   // The chart: each target leg's end height above the target floor, with its source foot's contacts.
-  for (size_t c = 0; c < nc; ++c) {
+  for (size_t c = 0; c < plan.ik_chains.size(); ++c) {
     const auto& chain = plan.ik_chains[c];
     if (!chain.leg || chain.count <= 0) continue;
     const int end = chain_end_joint(plan, chain);
