@@ -235,7 +235,7 @@ Result<CharacterMeshes> read_meshes(const Character& character);
 //               "tolerance": number > 0, "d": number, "anchor": "auto"|"relative"|"world"|"floor"|"contact"},
 //  "chains": {"<target chain>": {the same keys, any subset}},
 //  "root_motion": {"floor": "auto"|"world"|"clip", "horizontal_scale": number >= 0,
-//                  "vertical_scale": number >= 0, "in_place": bool},
+//                  "vertical_scale": number >= 0, "in_place": bool, "foot_contact": bool},
 //  "rest_alignment": "align"|"none", "fps": number >= 0}
 // Every key is optional; what is missing keeps RetargetSettings' defaults. A chain's keys override
 // "defaults", and its other keys take "defaults" (wherever "defaults" stands in the file), so
@@ -248,5 +248,10 @@ Result<RetargetSettings> read_settings(const std::string& path);
 Result<RetargetSettings> parse_settings(const std::string& path, const std::string& text);
 // The chain names of `settings.chains` that `target` has no chain of, in name order.
 std::vector<std::string> settings_chains_unknown_to(const RetargetSettings& settings, const Rig& target);
+// The settings as a document read_settings reads back to the same values: every key written out
+// (defaults, each chain fully resolved, root_motion, rest_alignment, fps, contacts), numbers in the
+// shortest text that reads back to the same float. write_settings_file replaces `path` atomically.
+std::string settings_to_json(const RetargetSettings& settings);
+Status write_settings_file(const std::string& path, const RetargetSettings& settings);
 
 }  // namespace chainshift::io

@@ -1,4 +1,5 @@
 // Retarget settings files (JSON): defaults, per-chain overrides, root motion, rest alignment, rate.
+#include <charconv>
 #include <cmath>
 #include <fstream>
 #include <limits>
@@ -223,6 +224,71 @@ Result<RetargetSettings> read_settings(const std::string& path) {
     return e;
   }
   return parse_settings(path, text);
+}
+
+namespace {
+
+// The shortest decimal text that reads back to `v` as a float, as a JSON number.
+json float_json(float v) {
+  char text[32];
+  const auto end = std::to_chars(text, text + sizeof(text), v).ptr;
+  return json::parse(std::string(text, end));
+}
+
+const char* ik_name(IkMode m) { return m == IkMode::kOn ? "on" : m == IkMode::kOff ? "off" : "auto"; }
+const char* solver_name(Solver s) { return s == Solver::kCcd ? "ccd" : s == Solver::kJacobian ? "jacobian" : "fabrik"; }
+const char* anchor_name(Anchor a) {
+  switch (a) {
+    case Anchor::kRelative: return "relative";
+    case Anchor::kWorld: return "world";
+    case Anchor::kFloor: return "floor";
+    case Anchor::kContact: return "contact";
+    case Anchor::kAuto: break;
+  }
+  return "auto";
+}
+const char* floor_name(FloorMode f) { return f == FloorMode::kWorld ? "world" : f == FloorMode::kClip ? "clip" : "auto"; }
+
+json chain_json(const ChainSettings& c) {
+  return {{"ik", ik_name(c.ik)},         {"solver", solver_name(c.solver)}, {"iterations", c.iterations},
+          {"tolerance", float_json(c.tolerance)}, {"d", float_json(c.d)},  {"anchor", anchor_name(c.anchor)},
+          {"plant", c.plant},            {"blend_frames", c.blend_frames}};
+}
+
+}  // namespace
+
+std::string settings_to_json(const RetargetSettings& s) {
+  json doc;
+  doc["defaults"] = chain_json(s.defaults);
+  doc["chains"] = json::object();
+  for (const auto& [name, chain] : s.chains) doc["chains"][name] = chain_json(chain);
+  doc["root_motion"] = {{"floor", floor_name(s.root.floor)},
+                        {"horizontal_scale", float_json(s.root.horizontal_scale)},
+                        {"vertical_scale", float_json(s.root.vertical_scale)},
+                        {"in_place", s.root.in_place},
+                        {"foot_contact", s.root.foot_contact}};
+  doc["rest_alignment"] = s.alignment == RestAlignment::kNone ? "none" : "align";
+  doc["fps"] = float_json(s.fps);
+  json contacts = {{"detect",
+                    {{"height", float_json(s.contacts.height)},
+                     {"release_height", float_json(s.contacts.release_height)},
+                     {"speed", float_json(s.contacts.speed)},
+                     {"release_speed", float_json(s.contacts.release_speed)},
+                     {"min_duration", float_json(s.contacts.min_duration)}}}};
+  if (!s.given_contacts.empty()) {
+    contacts["clips"] = json::object();
+    for (const auto& [clip, list] : s.given_contacts) {
+      json items = json::array();
+      for (const GivenContact& g : list) items.push_back({{"foot", g.foot}, {"first", g.first}, {"last", g.last}});
+      contacts["clips"][clip] = items;
+    }
+  }
+  doc["contacts"] = contacts;
+  return doc.dump(2) + "\n";
+}
+
+Status write_settings_file(const std::string& path, const RetargetSettings& settings) {
+  return write_file_atomically(path, settings_to_json(settings));
 }
 
 std::vector<std::string> settings_chains_unknown_to(const RetargetSettings& settings, const Rig& target) {

@@ -228,5 +228,79 @@ TEST(Settings, ChainNamesAreCheckedAgainstTheTarget) {
   EXPECT_EQ(unknown[0], "no such chain");
 }
 
+// settings_to_json writes every field; read back, the settings are the same to the bit (floats in
+// their shortest text), and writing them again gives the same text.
+TEST(Settings, WriterRoundTripsEveryField) {
+  TempDir dir;
+  RetargetSettings s;
+  s.defaults.ik = IkMode::kOn;
+  s.defaults.solver = Solver::kJacobian;
+  s.defaults.iterations = 7;
+  s.defaults.tolerance = 3.3e-5f;
+  s.defaults.d = 0.1f;
+  s.defaults.anchor = Anchor::kFloor;
+  s.defaults.plant = false;
+  s.defaults.blend_frames = 9;
+  ChainSettings leg = s.defaults;
+  leg.ik = IkMode::kOff;
+  leg.solver = Solver::kCcd;
+  leg.d = -0.7f;
+  leg.anchor = Anchor::kContact;
+  s.chains["leg.L"] = leg;
+  s.chains["arm.R"] = ChainSettings{};
+  s.root.floor = FloorMode::kClip;
+  s.root.horizontal_scale = 0.85f;
+  s.root.vertical_scale = 1.0f / 3.0f;
+  s.root.in_place = true;
+  s.root.foot_contact = false;
+  s.alignment = RestAlignment::kNone;
+  s.fps = 29.97f;
+  s.contacts.height = 0.021f;
+  s.contacts.release_height = 0.06f;
+  s.contacts.speed = 0.2f;
+  s.contacts.release_speed = 0.35f;
+  s.contacts.min_duration = 0.05f;
+  s.given_contacts["walk"] = {{"LeftFoot", 3, 11}, {"RightToe", 12, 20}};
+
+  const std::string text = settings_to_json(s);
+  const std::string path = dir.file("written.json");
+  ASSERT_TRUE(write_settings_file(path, s).ok());
+  const RetargetSettings r = read_settings(path).take();
+  EXPECT_EQ(settings_to_json(r), text);
+  auto same_chain = [](const ChainSettings& a, const ChainSettings& b) {
+    EXPECT_EQ(a.ik, b.ik);
+    EXPECT_EQ(a.solver, b.solver);
+    EXPECT_EQ(a.iterations, b.iterations);
+    EXPECT_EQ(a.tolerance, b.tolerance);
+    EXPECT_EQ(a.d, b.d);
+    EXPECT_EQ(a.anchor, b.anchor);
+    EXPECT_EQ(a.plant, b.plant);
+    EXPECT_EQ(a.blend_frames, b.blend_frames);
+  };
+  same_chain(r.defaults, s.defaults);
+  ASSERT_EQ(r.chains.size(), 2u);
+  same_chain(r.chains.at("leg.L"), leg);
+  same_chain(r.chains.at("arm.R"), ChainSettings{});
+  EXPECT_EQ(r.root.floor, FloorMode::kClip);
+  EXPECT_EQ(r.root.horizontal_scale, s.root.horizontal_scale);
+  EXPECT_EQ(r.root.vertical_scale, s.root.vertical_scale);
+  EXPECT_TRUE(r.root.in_place);
+  EXPECT_FALSE(r.root.foot_contact);
+  EXPECT_EQ(r.alignment, RestAlignment::kNone);
+  EXPECT_EQ(r.fps, s.fps);
+  EXPECT_EQ(r.contacts.height, s.contacts.height);
+  EXPECT_EQ(r.contacts.release_height, s.contacts.release_height);
+  EXPECT_EQ(r.contacts.speed, s.contacts.speed);
+  EXPECT_EQ(r.contacts.release_speed, s.contacts.release_speed);
+  EXPECT_EQ(r.contacts.min_duration, s.contacts.min_duration);
+  ASSERT_EQ(r.given_contacts.at("walk").size(), 2u);
+  EXPECT_EQ(r.given_contacts.at("walk")[1].foot, "RightToe");
+  EXPECT_EQ(r.given_contacts.at("walk")[1].first, 12);
+  EXPECT_EQ(r.given_contacts.at("walk")[1].last, 20);
+  // The default settings read back as the defaults too.
+  EXPECT_EQ(settings_to_json(parse_settings("d.json", settings_to_json(RetargetSettings{})).take()),
+            settings_to_json(RetargetSettings{}));
+}
+
 }  // namespace
 }  // namespace chainshift::io
