@@ -44,6 +44,14 @@ struct ContextOptions {
   bool graphics = false;
   std::string pipeline_cache_path;    // read at creation, written at destruction; empty: no disk cache
   std::string application_name = "chainshift";
+  // For a host that presents what it draws (chainshift view): instance and device extensions
+  // besides chainshift's own (a window system's surface extensions, VK_KHR_swapchain); a hook
+  // called with the new instance before a device is chosen (it makes the window's surface, which
+  // the host destroys before the Context; an Error it throws fails create()); and a filter on queue
+  // families: a device is taken only with a family the filter accepts (one that presents).
+  std::vector<std::string> instance_extensions, device_extensions;
+  std::function<void(VkInstance)> on_instance;
+  std::function<bool(VkPhysicalDevice, std::uint32_t)> accept_queue_family;
 };
 
 // A host's objects, lent to chainshift. The Context never destroys them; the host keeps them alive

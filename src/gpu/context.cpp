@@ -195,7 +195,8 @@ int type_rank(VkPhysicalDeviceType t) {
 
 // A queue family with compute: a compute-only one first (no graphics work to share with), else any;
 // with `graphics`, one that has graphics too (a renderer on the retargeter's queue).
-int compute_family(VkPhysicalDevice device, bool graphics) {
+// `accept` (may be empty) must approve the family too.
+int compute_family(VkPhysicalDevice device, bool graphics, const std::function<bool(VkPhysicalDevice, std::uint32_t)>& accept) {
   std::uint32_t n = 0;
   vkGetPhysicalDeviceQueueFamilyProperties(device, &n, nullptr);
   std::vector<VkQueueFamilyProperties> families(n);
@@ -205,6 +206,7 @@ int compute_family(VkPhysicalDevice device, bool graphics) {
     if (!(families[i].queueFlags & VK_QUEUE_COMPUTE_BIT) || families[i].queueCount == 0) continue;
     const bool has_graphics = (families[i].queueFlags & VK_QUEUE_GRAPHICS_BIT) != 0;
     if (graphics && !has_graphics) continue;
+    if (accept && !accept(device, i)) continue;
     if (!has_graphics) return static_cast<int>(i);
     if (any < 0) any = static_cast<int>(i);
   }
@@ -236,6 +238,9 @@ Result<Context> Context::create(const ContextOptions& options) {
       layers.push_back(kValidation);
       extensions.push_back(VK_EXT_DEBUG_UTILS_EXTENSION_NAME);
     }
+    for (const std::string& e : options.instance_extensions)
+      if (std::find_if(extensions.begin(), extensions.end(), [&](const char* x) { return e == x; }) == extensions.end())
+        extensions.push_back(e.c_str());
     auto app = vk_struct<VkApplicationInfo>(VK_STRUCTURE_TYPE_APPLICATION_INFO);
     app.pApplicationName = options.application_name.c_str();
     app.pEngineName = "chainshift";
@@ -266,6 +271,8 @@ Result<Context> Context::create(const ContextOptions& options) {
       if (r != VK_SUCCESS) return Error(format_result("vkCreateDebugUtilsMessengerEXT", r));
     }
 
+    if (options.on_instance) options.on_instance(s->instance);
+
     std::uint32_t count = 0;
     r = vkEnumeratePhysicalDevices(s->instance, &count, nullptr);
     if (r != VK_SUCCESS && r != VK_INCOMPLETE) return Error(format_result("vkEnumeratePhysicalDevices", r));
@@ -280,7 +287,7 @@ Result<Context> Context::create(const ContextOptions& options) {
       VkPhysicalDeviceProperties p;
       vkGetPhysicalDeviceProperties(d, &p);
       seen += std::string(seen.empty() ? "" : ", ") + p.deviceName;
-      const int family = compute_family(d, options.graphics);
+      const int family = compute_family(d, options.graphics, options.accept_queue_family);
       if (family < 0) continue;
       if (p.deviceType == VK_PHYSICAL_DEVICE_TYPE_CPU && !options.allow_cpu_device) continue;
       if (!options.device_name_contains.empty() && std::string(p.deviceName).find(options.device_name_contains) == std::string::npos)
@@ -303,6 +310,10 @@ Result<Context> Context::create(const ContextOptions& options) {
     auto dci = vk_struct<VkDeviceCreateInfo>(VK_STRUCTURE_TYPE_DEVICE_CREATE_INFO);
     dci.queueCreateInfoCount = 1;
     dci.pQueueCreateInfos = &qci;
+    std::vector<const char*> device_extensions;
+    for (const std::string& e : options.device_extensions) device_extensions.push_back(e.c_str());
+    dci.enabledExtensionCount = static_cast<std::uint32_t>(device_extensions.size());
+    dci.ppEnabledExtensionNames = device_extensions.data();
     r = vkCreateDevice(s->physical, &dci, nullptr, &s->device);
     if (r != VK_SUCCESS) return Error(format_result(("vkCreateDevice on " + std::string(s->properties.deviceName)).c_str(), r));
     vkGetDeviceQueue(s->device, s->family, 0, &s->queue);
