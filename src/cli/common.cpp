@@ -127,6 +127,24 @@ CLI::Validator weights_value() {
       "KEY=VALUE,...");
 }
 
+PixelSize parse_size(const std::string& text, const std::string& example) {
+  const size_t x = text.find_first_of("xX");
+  PixelSize s;
+  try {
+    if (x == std::string::npos) throw std::invalid_argument("no x");
+    size_t used = 0;
+    s.width = std::stoi(text.substr(0, x), &used);
+    if (used != x) throw std::invalid_argument("width");
+    s.height = std::stoi(text.substr(x + 1), &used);
+    if (used != text.size() - x - 1) throw std::invalid_argument("height");
+  } catch (const std::exception&) {
+    throw UsageError("--size: '" + text + "' is not WIDTHxHEIGHT (e.g. " + example + ")");
+  }
+  if (s.width < 32 || s.height < 32 || s.width > 2048 || s.height > 2048)
+    throw UsageError("--size: '" + text + "': each side must be 32 to 2048 pixels");
+  return s;
+}
+
 int find_clip_or_fail(const Character& character, const std::string& file, const std::string& name) {
   const int c = character.find_clip(name);
   if (c >= 0) return c;

@@ -30,6 +30,13 @@ CLI::Validator one_of(const std::vector<std::string>& choices);
 CLI::Validator axis_value();
 CLI::Validator weights_value();
 
+// --size WIDTHxHEIGHT (preview's cells, view's window): each side 32 to 2048 pixels, else a
+// UsageError naming --size and showing `example`.
+struct PixelSize {
+  int width = 0, height = 0;
+};
+PixelSize parse_size(const std::string& text, const std::string& example);
+
 // The index of `file`'s clip named `name`; an Error naming the file and listing its clips otherwise.
 int find_clip_or_fail(const Character& character, const std::string& file, const std::string& name);
 

@@ -60,28 +60,6 @@ std::string shell_quote(const std::string& text) {
   return out + "'";
 }
 
-struct CellSize {
-  int width = 0, height = 0;
-};
-
-CellSize parse_size(const std::string& text) {
-  const size_t x = text.find_first_of("xX");
-  CellSize s;
-  try {
-    if (x == std::string::npos) throw std::invalid_argument("no x");
-    size_t used = 0;
-    s.width = std::stoi(text.substr(0, x), &used);
-    if (used != x) throw std::invalid_argument("width");
-    s.height = std::stoi(text.substr(x + 1), &used);
-    if (used != text.size() - x - 1) throw std::invalid_argument("height");
-  } catch (const std::exception&) {
-    throw UsageError("--size: '" + text + "' is not WIDTHxHEIGHT (e.g. 256x256)");
-  }
-  if (s.width < 32 || s.height < 32 || s.width > 2048 || s.height > 2048)
-    throw UsageError("--size: '" + text + "': each side must be 32 to 2048 pixels");
-  return s;
-}
-
 // Frames [0, n) of `dense` at the given indices.
 DenseClip pick_frames(const DenseClip& dense, const std::vector<int>& frames) {
   DenseClip out;
@@ -97,7 +75,7 @@ DenseClip pick_frames(const DenseClip& dense, const std::vector<int>& frames) {
 }
 
 void run_preview(const PreviewArgs& a) {
-  const CellSize cell = parse_size(a.size);
+  const PixelSize cell = parse_size(a.size, "256x256");
   const std::string ext = lower(std::filesystem::path(a.output).extension().string());
   if (ext != ".png" && ext != ".gif" && ext != ".mp4")
     throw UsageError("--output: '" + a.output + "' must end in .png (a contact sheet), .gif or .mp4 (an animation)");
