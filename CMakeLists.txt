@@ -153,6 +153,8 @@ if(TARGET chainshift_gpu)
 endif()
 # The offscreen preview renderer (chainshift_render, `chainshift preview`), on the GPU backend's device.
 include(cmake/render.cmake)
+# The interactive window (`chainshift view`, GLFW and Dear ImGui) on the preview renderer.
+include(cmake/view.cmake)
 
 # Programs an embedder copies from (README: "Using the library"); CTest runs them with the tests.
 if(CHAINSHIFT_BUILD_EXAMPLES)

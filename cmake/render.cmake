@@ -4,6 +4,14 @@
 # glslangValidator and embedded as cmake/gpu.cmake does for shaders/retarget.comp. Images: stb_image
 # and stb_image_write (Debian libstb-dev). Needs chainshift_gpu; without it or stb the renderer, the
 # `preview` subcommand and render_tests are skipped (an error under CI=true).
+# The environment (NAME=VALUE...) of every test gtest_discover_tests finds in `target`, through a
+# CTest include file (discovery flattens list-valued properties). render_tests and view_tests.
+function(chainshift_discovered_tests_environment target)
+  set(file ${CMAKE_CURRENT_BINARY_DIR}/${target}_environment.cmake)
+  file(WRITE ${file} "if(DEFINED ${target}_TESTS)\n  set_tests_properties(\${${target}_TESTS} PROPERTIES ENVIRONMENT [==[${ARGN}]==])\nendif()\n")
+  set_property(DIRECTORY APPEND PROPERTY TEST_INCLUDE_FILES ${file})
+endfunction()
+
 if(NOT TARGET chainshift_gpu)
   return()
 endif()
@@ -72,10 +80,7 @@ if(CHAINSHIFT_BUILD_TESTS)
   if(CHAINSHIFT_SANITIZE)
     list(APPEND CHAINSHIFT_RENDER_TEST_ENV "ASAN_OPTIONS=detect_leaks=0:abort_on_error=1")
   endif()
-  set(CHAINSHIFT_RENDER_ENV_FILE ${CMAKE_CURRENT_BINARY_DIR}/render_tests_environment.cmake)
-  file(WRITE ${CHAINSHIFT_RENDER_ENV_FILE}
-       "if(DEFINED render_tests_TESTS)\n  set_tests_properties(\${render_tests_TESTS} PROPERTIES ENVIRONMENT [==[${CHAINSHIFT_RENDER_TEST_ENV}]==])\nendif()\n")
-  set_property(DIRECTORY APPEND PROPERTY TEST_INCLUDE_FILES ${CHAINSHIFT_RENDER_ENV_FILE})
+  chainshift_discovered_tests_environment(render_tests ${CHAINSHIFT_RENDER_TEST_ENV})
 endif()
 
 # Preview throughput (bench/render_bench.cpp); CTest runs one short pass to keep it working.

@@ -6,7 +6,10 @@ cd "$(dirname "$0")/.."
 
 packages=(cmake g++ make libglm-dev libtinygltf-dev nlohmann-json3-dev libcli11-dev googletest libgtest-dev
           libbenchmark-dev libassimp-dev libvulkan-dev mesa-vulkan-drivers glslang-tools vulkan-validationlayers libstb-dev ffmpeg time ccache
-          blender python3-numpy)  # ffmpeg: chainshift preview's GIF/MP4 output; blender: the FBX test-data script and the Blender pose check (CTest blender_pose_check)
+          blender python3-numpy libglfw3-dev libimgui-dev xvfb xauth)
+# ffmpeg: chainshift preview's GIF/MP4 output; blender: the FBX test-data script and the Blender pose
+# check (CTest blender_pose_check); libglfw3-dev, libimgui-dev: chainshift view's window; xvfb,
+# xauth: view_tests and the view benchmark draw the window on a virtual X display (xvfb-run).
 if [ "${1:-}" = "--fuzz" ]; then
   # libFuzzer and the sanitizer runtimes are in libclang-rt-N-dev, only a recommendation of clang-N
   # (N: the version Debian's clang depends on, 14 on Debian 12).

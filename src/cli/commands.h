@@ -12,5 +12,8 @@ void register_bake(CLI::App& app);
 #ifdef CHAINSHIFT_WITH_RENDER
 void register_preview(CLI::App& app);  // built with the renderer (cmake/render.cmake)
 #endif
+#ifdef CHAINSHIFT_WITH_VIEW
+void register_view(CLI::App& app);  // built with GLFW and Dear ImGui (cmake/view.cmake)
+#endif
 
 }  // namespace chainshift::cli

@@ -66,6 +66,9 @@ int main(int argc, char** argv) {
 #ifdef CHAINSHIFT_WITH_RENDER
   chainshift::cli::register_preview(app);
 #endif
+#ifdef CHAINSHIFT_WITH_VIEW
+  chainshift::cli::register_view(app);
+#endif
 
   if (argc < 2) return usage_error("a subcommand is required (one of " + subcommand_list(app) + ")", "");
   const std::string first = argv[1];

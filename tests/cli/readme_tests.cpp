@@ -64,7 +64,9 @@ TEST(CliReadme, CommandsSectionListsEveryFlagOfEveryHelp) {
   const std::set<std::string> in_readme = long_flags(section);
 
   const std::vector<std::string> subs = subcommands();
-#ifdef CHAINSHIFT_WITH_RENDER
+#if defined(CHAINSHIFT_WITH_VIEW)
+  EXPECT_EQ(subs, (std::vector<std::string>{"inspect", "match", "retarget", "bake", "preview", "view"}));
+#elif defined(CHAINSHIFT_WITH_RENDER)
   EXPECT_EQ(subs, (std::vector<std::string>{"inspect", "match", "retarget", "bake", "preview"}));
 #else
   EXPECT_EQ(subs, (std::vector<std::string>{"inspect", "match", "retarget", "bake"}));

@@ -1,0 +1,213 @@
+// chainshift view without a display: the window under Xvfb (xvfb-run) on lavapipe, driven by
+// --script files, with the validation layer on (--validation: any message fails the run).
+//
+// - a scripted run changes settings, draws frames, takes screenshots (the whole window, and the 3D
+//   views alone, which are compared with tests/data/view/*.png: kTolerance per channel on all but
+//   kAllowedFraction of the pixels, as tests/render does) and saves the mapping and the settings;
+// - what the window retargets, after edits of the mapping and the settings, baked from the window,
+//   is byte for byte what `chainshift retarget --device cpu` writes with the saved files;
+// - bad scripts fail before a window opens, naming the line.
+//
+// CHAINSHIFT_UPDATE_VIEW_REFERENCES=1 writes the reference images again (look at them before
+// committing). Without xvfb-run the tests skip; under CI=true that is a failure.
+#include <sys/wait.h>
+
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include "../test_files.h"
+#include "../test_util.h"
+#include "chainshift/io.h"
+#include "chainshift/render.h"
+
+namespace chainshift {
+namespace {
+
+using testing::data_path;
+using testing::TempDir;
+
+constexpr int kTolerance = 24;              // per channel, out of 255
+constexpr double kAllowedFraction = 0.005;  // of the pixels may differ by more
+
+bool in_ci() {
+  const char* ci = std::getenv("CI");
+  return ci && std::string(ci) == "true";
+}
+
+std::string quote(const std::string& text) {
+  std::string out = "'";
+  for (char c : text) out += c == '\'' ? std::string("'\\''") : std::string(1, c);
+  return out + "'";
+}
+
+std::string slurp(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::ostringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+struct ProcessRun {
+  int code = -1;
+  std::string out, err;
+  std::string describe() const { return "exit code " + std::to_string(code) + "\n--- stdout ---\n" + out + "\n--- stderr ---\n" + err; }
+};
+
+// Runs `chainshift ARGS` (under xvfb-run when `display`), stdout and stderr kept.
+ProcessRun run(const TempDir& dir, const std::vector<std::string>& args, bool display) {
+  std::string command;
+  if (display) command = quote(CHAINSHIFT_XVFB_RUN) + " -a -s '-screen 0 1280x720x24' ";
+  command += quote(CHAINSHIFT_EXE);
+  for (const std::string& a : args) command += " " + quote(a);
+  const std::string out = dir.file("run.out"), err = dir.file("run.err");
+  command += " >" + quote(out) + " 2>" + quote(err);
+  const int status = std::system(command.c_str());
+  ProcessRun r;
+  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  r.out = slurp(out);
+  r.err = slurp(err);
+  return r;
+}
+
+std::string write_text(const TempDir& dir, const std::string& name, const std::string& text) {
+  const std::string path = dir.file(name);
+  std::ofstream(path, std::ios::binary | std::ios::trunc) << text;
+  return path;
+}
+
+const std::string kSource = "cesiumman/CesiumMan.gltf";
+const std::string kTarget = "rigify_human.glb";
+
+class View : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    if (std::string(CHAINSHIFT_XVFB_RUN).empty()) {
+      if (in_ci()) FAIL() << "CI=true and xvfb-run is not installed (package xvfb)";
+      GTEST_SKIP() << "xvfb-run not installed (package xvfb): view test skipped (CI=true makes this a failure)";
+    }
+  }
+
+  // `chainshift view SOURCE TARGET --size 640x360 --validation --script` with `script`; checks that
+  // it ran cleanly with the validation layer silent.
+  void run_script(const std::string& script, std::vector<std::string> extra = {}) {
+    const std::string file = write_text(dir_, "script.txt", script);
+    std::vector<std::string> args = {"view", data_path(kSource), data_path(kTarget), "--size", "640x360", "--validation", "--script", file};
+    args.insert(args.end(), extra.begin(), extra.end());
+    const ProcessRun r = run(dir_, args, true);
+    ASSERT_EQ(r.code, 0) << r.describe();
+    EXPECT_EQ(r.err.find("validation:"), std::string::npos) << r.describe();
+    EXPECT_EQ(r.err.find("Sanitizer"), std::string::npos) << r.describe();
+  }
+
+  TempDir dir_;
+};
+
+TEST_F(View, ScriptChangesSettingsTakesScreenshotsAndSavesFiles) {
+  const std::string window = dir_.file("window.png"), viewport = dir_.file("viewport.png");
+  ASSERT_NO_FATAL_FAILURE(run_script("# tune, look, save\n"
+                                     "set /defaults/d 0.5\n"
+                                     "set /root_motion/horizontal_scale 0.8\n"
+                                     "frame 10\n"
+                                     "sticks on\n"
+                                     "orbit 30 12\n"
+                                     "advance 2\n"
+                                     "screenshot " + window + "\n"
+                                     "screenshot " + viewport + " viewport\n"
+                                     "save-mapping " + dir_.file("m.json") + "\n"
+                                     "save-settings " + dir_.file("s.json") + "\n"
+                                     "quit\n"));
+  const render::Image whole = render::read_png(window).take();
+  EXPECT_EQ(whole.width, 640);
+  EXPECT_EQ(whole.height, 360);
+  const render::Image views = render::read_png(viewport).take();
+  EXPECT_EQ(views.height, 360);
+  EXPECT_LT(views.width, 640);  // the panel is left out
+
+  const std::string reference = data_path("view/cesiumman_rigify_viewport_640x360.png");
+  const char* update = std::getenv("CHAINSHIFT_UPDATE_VIEW_REFERENCES");
+  if (update && std::string(update) == "1") {
+    std::filesystem::create_directories(std::filesystem::path(reference).parent_path());
+    ASSERT_TRUE(render::write_png(reference, views).ok());
+    std::printf("wrote %s\n", reference.c_str());
+  } else {
+    const render::Image expected = render::read_png(reference).take();
+    const render::ImageDifference d = render::compare_images(views, expected, kTolerance);
+    const std::string kept = (std::filesystem::temp_directory_path() / "chainshift_view_viewport.png").string();
+    if (d.fraction_over > kAllowedFraction) (void)render::write_png(kept, views);
+    EXPECT_LE(d.fraction_over, kAllowedFraction) << "largest difference " << d.max_difference << "; what was drawn: " << kept;
+  }
+
+  // The saved settings hold the changes; the mapping reads back onto the rigs.
+  const RetargetSettings s = io::read_settings(dir_.file("s.json")).take();
+  EXPECT_EQ(s.defaults.d, 0.5f);
+  EXPECT_EQ(s.root.horizontal_scale, 0.8f);
+  const auto mapping = nlohmann::json::parse(slurp(dir_.file("m.json")));
+  EXPECT_EQ(mapping["source"], data_path(kSource));
+  EXPECT_FALSE(mapping["pairs"].empty());
+}
+
+// The window's retarget after edits of the mapping, the weights and per-chain settings, baked from
+// the window, is what `retarget` writes with the files the window saved: the same bytes.
+TEST_F(View, BakeIsByteForByteWhatRetargetWritesWithTheSavedFiles) {
+  const std::string m = dir_.file("m.json"), s = dir_.file("s.json");
+  for (const std::string ext : {".glb", ".bvh"}) {
+    SCOPED_TRACE(ext);
+    const std::string baked = dir_.file("baked" + ext), cli = dir_.file("cli" + ext);
+    ASSERT_NO_FATAL_FAILURE(run_script("weights length=0.6\n"
+                                       "pair shoulder.L -\n"
+                                       "set /chains/thigh.L/solver \"ccd\"\n"
+                                       "set /chains/thigh.R/ik \"off\"\n"
+                                       "set /defaults/iterations 9\n"
+                                       "set /root_motion/vertical_scale 0.9\n"
+                                       "set /defaults/plant false\n"
+                                       "play\n"
+                                       "advance 3\n"
+                                       "save-mapping " + m + "\n"
+                                       "save-settings " + s + "\n"
+                                       "bake " + baked + "\n"
+                                       "quit\n"));
+    const ProcessRun r = run(dir_, {"retarget", data_path(kSource), data_path(kTarget), "--mapping", m, "--settings", s, "--device", "cpu", "-o", cli},
+                      false);
+    ASSERT_EQ(r.code, 0) << r.describe();
+    const std::string a = slurp(baked), b = slurp(cli);
+    EXPECT_GT(a.size(), 1000u);
+    EXPECT_TRUE(a == b) << "the window baked " << a.size() << " bytes, retarget wrote " << b.size();
+    // The edits are in the files.
+    const RetargetSettings read = io::read_settings(s).take();
+    EXPECT_EQ(read.chains.at("thigh.L").solver, Solver::kCcd);
+    EXPECT_EQ(read.chains.at("thigh.R").ik, IkMode::kOff);
+    EXPECT_EQ(read.defaults.iterations, 9);
+    for (const auto& pair : nlohmann::json::parse(slurp(m))["pairs"])
+      if (pair["target_chain"] == "shoulder.L") {
+        EXPECT_TRUE(pair["source_chain"].is_null());
+      }
+  }
+}
+
+TEST(ViewScript, BadScriptsFailBeforeAWindowOpensNamingTheLine) {
+  TempDir dir;
+  struct Case {
+    std::string script, message;
+  };
+  const std::vector<Case> cases = {{"advance 2\nfly away\n", ":2: unknown action 'fly'"},
+                                   {"frame ten\n", ":1: frame: 'ten' is not a whole number"},
+                                   {"set /defaults/d\n", ":1: set: needs a JSON pointer and a value"},
+                                   {"sticks maybe\n", ":1: sticks: takes on or off"}};
+  for (const Case& c : cases) {
+    const std::string file = write_text(dir, "bad.txt", c.script);
+    const ProcessRun r = run(dir, {"view", data_path(kSource), data_path(kTarget), "--script", file}, false);
+    EXPECT_EQ(r.code, 1) << r.describe();
+    EXPECT_NE(r.err.find(file + c.message), std::string::npos) << r.describe();
+  }
+}
+
+}  // namespace
+}  // namespace chainshift
