@@ -80,7 +80,7 @@ void register_view(CLI::App& app) {
   sub->add_option("--size", a->size, "Window size, WIDTHxHEIGHT (default 1280x720)");
   sub->add_option("--script", a->script,
                   "Run the UI actions of FILE (set, pair, weights, frame, advance, screenshot, save-mapping, save-settings, "
-                  "bake, bench, quit; see src/view/script.h) instead of waiting for a user");
+                  "bake, bake-all, bench, quit; see src/view/script.h) instead of waiting for a user");
   sub->add_option("--samples", a->samples, "MSAA samples of the 3D views: 1, 2, 4 (default) or 8, lowered to what the device has")
       ->check(one_of({"1", "2", "4", "8"}));
   sub->add_flag("--validation", a->validation, "Vulkan validation layer on; any message fails the run (exit code 1)");

@@ -215,6 +215,10 @@ PanelResult draw_panel(Session& session, ViewControls& controls, float x, float 
     path_field("##bake", controls.bake_path);
     ImGui::SameLine();
     r.bake = ImGui::Button("Bake clip");
+    if (source.clips.size() > 1) {
+      ImGui::SameLine();
+      r.bake_all = ImGui::Button("all clips");
+    }
     if (!controls.status.empty()) ImGui::TextWrapped("%s", controls.status.c_str());
   }
   ImGui::PopItemWidth();

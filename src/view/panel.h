@@ -28,7 +28,7 @@ struct ViewControls {
 struct PanelResult {
   bool retarget = false;  // the mapping or the settings changed
   bool rematch = false;   // the weights changed or Re-match was pressed
-  bool save_mapping = false, save_settings = false, bake = false;
+  bool save_mapping = false, save_settings = false, bake = false, bake_all = false;
 };
 
 // The panel as an ImGui window at x..x+width, full height. Needs an ImGui frame.

@@ -15,7 +15,7 @@
 //   orbit YAW PITCH        camera angles in degrees (yaw 0: from the front)
 //   zoom F                 camera distance factor (1: the character fits the view)
 //   screenshot PATH [viewport]  the window as a PNG after the next frame (viewport: the 3D views only)
-//   save-mapping PATH | save-settings PATH | bake PATH   as the buttons do
+//   save-mapping PATH | save-settings PATH | bake PATH | bake-all PATH   as the buttons do
 //   bench N                draw N frames and print the frame rate
 //   quit
 #pragma once

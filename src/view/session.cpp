@@ -99,9 +99,11 @@ Status Session::save_settings(const std::string& path) const {
   return io::write_settings_file(path, settings);
 }
 
-Status Session::bake(const std::string& path) const {
+Status Session::bake(const std::string& path, bool all_clips) const {
   const std::string ext = cli::lower(std::filesystem::path(path).extension().string());
   if (ext != ".glb" && ext != ".gltf" && ext != ".bvh") return Error(path + ": output must end in .glb, .gltf or .bvh");
+  if (ext == ".bvh" && all_clips && source_.clips.size() > 1)
+    return Error(path + ": a BVH file holds one clip, but the source has " + std::to_string(source_.clips.size()));
   if (result_.frames == 0) return Error(path + ": nothing retargeted yet");
   try {
     const std::vector<std::string> outputs = ext == ".bvh" ? std::vector<std::string>{path} : cli::gltf_output_files(path, files_.target);
@@ -110,11 +112,37 @@ Status Session::bake(const std::string& path) const {
     return e;
   }
   if (ext == ".bvh") return io::write_bvh(target_.skeleton, result_, path);
-  // As `retarget` names it: the source clip's name, with a suffix when the target has a clip of it.
+  // Every clip: retargeted here as `retarget --all-clips` does (one run of the CPU device); the
+  // current one is what the window shows.
+  std::vector<int> clips;
+  if (all_clips)
+    for (size_t c = 0; c < source_.clips.size(); ++c) clips.push_back(static_cast<int>(c));
+  else
+    clips.push_back(clip);
+  std::vector<DenseClip> frames;
+  if (all_clips) {
+    std::vector<ClipWork> works;
+    for (int c : clips) {
+      Result<ClipWork> w = prepare_clip(source_rig_, target_rig_, mapping, settings, source_.clips[static_cast<size_t>(c)], files_.source,
+                                        files_.target);
+      if (!w) return w.error();
+      works.push_back(std::move(w).take());
+    }
+    std::vector<DeviceWork> items;
+    append_work(works, &items);
+    Result<std::vector<DenseClip>> out = device_->run(items, 0, nullptr);
+    if (!out) return out.error();
+    frames = std::move(out).take();
+  }
+  // Named as `retarget` names them: each source clip's name, with a suffix when the output already
+  // has a clip of it.
   std::set<std::string> used;
   for (const Clip& c : target_.clips) used.insert(c.name);
-  const std::string name = cli::unique_clip_name(source_.clips.at(static_cast<size_t>(clip)).name, used);
-  const std::vector<Clip> baked = {clip_from_dense(target_.skeleton, name, result_)};
+  std::vector<Clip> baked;
+  for (size_t k = 0; k < clips.size(); ++k) {
+    const std::string name = cli::unique_clip_name(source_.clips[static_cast<size_t>(clips[k])].name, used);
+    baked.push_back(clip_from_dense(target_.skeleton, name, all_clips ? frames[k] : result_));
+  }
   return io::write_gltf(target_, baked, path);
 }
 

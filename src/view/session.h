@@ -64,11 +64,12 @@ class Session {
   const DenseClip& result() const { return result_; }    // the target's frames
 
   // The files: the mapping (as `match -o` writes it), the settings (read by --settings), and the
-  // current clip retargeted (OUT.glb/.gltf: the target's asset and the clip, named as `retarget`
-  // names it; OUT.bvh: the target skeleton and the clip). None may replace an input of the run.
+  // current clip retargeted, or with `all_clips` every source clip (OUT.glb/.gltf: the target's
+  // asset and the clips, named as `retarget` names them; OUT.bvh: the target skeleton and the one
+  // clip). None may replace an input of the run.
   Status save_mapping(const std::string& path) const;
   Status save_settings(const std::string& path) const;
-  Status bake(const std::string& path) const;
+  Status bake(const std::string& path, bool all_clips = false) const;
 
  private:
   const Character& source_;

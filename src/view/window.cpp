@@ -544,7 +544,7 @@ class Window {
     if (ui.rematch || ui.retarget) refresh();
     if (ui.save_mapping) report(session_.save_mapping(controls_.mapping_path), "mapping saved to " + controls_.mapping_path);
     if (ui.save_settings) report(session_.save_settings(controls_.settings_path), "settings saved to " + controls_.settings_path);
-    if (ui.bake) report(session_.bake(controls_.bake_path), "baked to " + controls_.bake_path);
+    if (ui.bake || ui.bake_all) report(session_.bake(controls_.bake_path, ui.bake_all), "baked to " + controls_.bake_path);
     advance_playback();
 
     ViewScene source = scene_for(false), target = scene_for(true);
@@ -745,12 +745,13 @@ class Window {
         if (!can_screenshot_) fail(Error("this window's images cannot be read back"));
         screenshot_path_ = a.args[0];
         screenshot_viewport_ = a.args.size() == 2;
-      } else if (v == "save-mapping" || v == "save-settings" || v == "bake") {
+      } else if (v == "save-mapping" || v == "save-settings" || v == "bake" || v == "bake-all") {
         if (changed) refresh(), changed = false;
-        const Status s = v == "save-mapping" ? session_.save_mapping(a.args[0])
-                         : v == "save-settings" ? session_.save_settings(a.args[0]) : session_.bake(a.args[0]);
+        const Status s = v == "save-mapping"    ? session_.save_mapping(a.args[0])
+                         : v == "save-settings" ? session_.save_settings(a.args[0])
+                                                : session_.bake(a.args[0], v == "bake-all");
         if (!s) fail(s.error());
-        std::printf("view: %s %s\n", v == "bake" ? "baked to" : v == "save-mapping" ? "mapping saved to" : "settings saved to",
+        std::printf("view: %s %s\n", v == "save-mapping" ? "mapping saved to" : v == "save-settings" ? "settings saved to" : "baked to",
                     a.args[0].c_str());
       } else if (v == "bench") {
         if (changed) refresh(), changed = false;

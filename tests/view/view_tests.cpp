@@ -6,6 +6,7 @@
 //   kAllowedFraction of the pixels, as tests/render does) and saves the mapping and the settings;
 // - what the window retargets, after edits of the mapping and the settings, baked from the window,
 //   is byte for byte what `chainshift retarget --device cpu` writes with the saved files;
+//   every clip baked from the window likewise matches `retarget --all-clips`;
 // - bad scripts fail before a window opens, naming the line.
 //
 // CHAINSHIFT_UPDATE_VIEW_REFERENCES=1 writes the reference images again (look at them before
@@ -97,9 +98,9 @@ class View : public ::testing::Test {
 
   // `chainshift view SOURCE TARGET --size 640x360 --validation --script` with `script`; checks that
   // it ran cleanly with the validation layer silent.
-  void run_script(const std::string& script, std::vector<std::string> extra = {}) {
+  void run_script(const std::string& script, std::vector<std::string> extra = {}, const std::string& source = data_path(kSource)) {
     const std::string file = write_text(dir_, "script.txt", script);
-    std::vector<std::string> args = {"view", data_path(kSource), data_path(kTarget), "--size", "640x360", "--validation", "--script", file};
+    std::vector<std::string> args = {"view", source, data_path(kTarget), "--size", "640x360", "--validation", "--script", file};
     args.insert(args.end(), extra.begin(), extra.end());
     const ProcessRun r = run(dir_, args, true);
     ASSERT_EQ(r.code, 0) << r.describe();
@@ -190,6 +191,27 @@ TEST_F(View, BakeIsByteForByteWhatRetargetWritesWithTheSavedFiles) {
         EXPECT_TRUE(pair["source_chain"].is_null());
       }
   }
+}
+
+// Every clip baked from the window (bake-all: RobotExpressive's 14) is what `retarget --all-clips`
+// writes with the saved files.
+TEST_F(View, BakeAllIsWhatRetargetAllClipsWrites) {
+  const std::string m = dir_.file("m.json"), s = dir_.file("s.json"), baked = dir_.file("all.glb"), cli = dir_.file("cli.glb");
+  const std::string source = data_path("RobotExpressive.glb");
+  ASSERT_NO_FATAL_FAILURE(run_script("set /defaults/d 0.7\n"
+                                     "set /root_motion/in_place true\n"
+                                     "save-mapping " + m + "\n"
+                                     "save-settings " + s + "\n"
+                                     "bake-all " + baked + "\n",
+                                     {}, source));
+  const ProcessRun r = run(dir_, {"retarget", source, data_path(kTarget), "--all-clips", "--mapping", m, "--settings", s, "--device", "cpu", "-o", cli},
+                           false);
+  ASSERT_EQ(r.code, 0) << r.describe();
+  const std::string a = slurp(baked), b = slurp(cli);
+  EXPECT_GT(a.size(), 1000u);
+  EXPECT_TRUE(a == b) << "the window baked " << a.size() << " bytes, retarget --all-clips wrote " << b.size();
+  const Character all = io::load_character(baked).take();
+  EXPECT_GT(all.clips.size(), 10u);
 }
 
 TEST(ViewScript, BadScriptsFailBeforeAWindowOpensNamingTheLine) {
