@@ -108,6 +108,18 @@ class View : public ::testing::Test {
     EXPECT_EQ(r.err.find("Sanitizer"), std::string::npos) << r.describe();
   }
 
+  // `chainshift retarget ARGS --device cpu` (ARGS ending in -o OUT) writes the bytes of `baked`.
+  void expect_retarget_writes(const std::string& baked, std::vector<std::string> args) {
+    const std::string out = args.back();
+    args.insert(args.begin(), "retarget");
+    args.insert(args.end() - 2, {"--device", "cpu"});
+    const ProcessRun r = run(dir_, args, false);
+    ASSERT_EQ(r.code, 0) << r.describe();
+    const std::string a = slurp(baked), b = slurp(out);
+    EXPECT_GT(a.size(), 1000u);
+    EXPECT_TRUE(a == b) << "the window baked " << a.size() << " bytes, retarget wrote " << b.size();
+  }
+
   TempDir dir_;
 };
 
@@ -175,12 +187,7 @@ TEST_F(View, BakeIsByteForByteWhatRetargetWritesWithTheSavedFiles) {
                                        "save-settings " + s + "\n"
                                        "bake " + baked + "\n"
                                        "quit\n"));
-    const ProcessRun r = run(dir_, {"retarget", data_path(kSource), data_path(kTarget), "--mapping", m, "--settings", s, "--device", "cpu", "-o", cli},
-                      false);
-    ASSERT_EQ(r.code, 0) << r.describe();
-    const std::string a = slurp(baked), b = slurp(cli);
-    EXPECT_GT(a.size(), 1000u);
-    EXPECT_TRUE(a == b) << "the window baked " << a.size() << " bytes, retarget wrote " << b.size();
+    ASSERT_NO_FATAL_FAILURE(expect_retarget_writes(baked, {data_path(kSource), data_path(kTarget), "--mapping", m, "--settings", s, "-o", cli}));
     // The edits are in the files.
     const RetargetSettings read = io::read_settings(s).take();
     EXPECT_EQ(read.chains.at("thigh.L").solver, Solver::kCcd);
@@ -204,12 +211,8 @@ TEST_F(View, BakeAllIsWhatRetargetAllClipsWrites) {
                                      "save-settings " + s + "\n"
                                      "bake-all " + baked + "\n",
                                      {}, source));
-  const ProcessRun r = run(dir_, {"retarget", source, data_path(kTarget), "--all-clips", "--mapping", m, "--settings", s, "--device", "cpu", "-o", cli},
-                           false);
-  ASSERT_EQ(r.code, 0) << r.describe();
-  const std::string a = slurp(baked), b = slurp(cli);
-  EXPECT_GT(a.size(), 1000u);
-  EXPECT_TRUE(a == b) << "the window baked " << a.size() << " bytes, retarget --all-clips wrote " << b.size();
+  ASSERT_NO_FATAL_FAILURE(
+      expect_retarget_writes(baked, {source, data_path(kTarget), "--all-clips", "--mapping", m, "--settings", s, "-o", cli}));
   const Character all = io::load_character(baked).take();
   EXPECT_GT(all.clips.size(), 10u);
 }
