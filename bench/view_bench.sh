@@ -4,13 +4,13 @@
 # panel drawn by ImGui, presented to a virtual X display (xvfb-run) on the Vulkan device the window
 # picks (lavapipe on a machine without a GPU). Prints the `view: N frames ... frames per second`
 # line of the window's `bench` script action.
-#   bench/view_bench.sh CHAINSHIFT_EXE [--frames N] [--size WxH] [--samples N]   (default 300 frames, 1280x720, 4x MSAA)
+#   bench/view_bench.sh CHAINSHIFT_EXE [--frames N] [--size WxH] [--samples N]   (default 300 frames, 1280x720, view's default MSAA)
 set -euo pipefail
 exe=${1:?usage: view_bench.sh CHAINSHIFT_EXE [--frames N] [--size WxH] [--samples N]}
 shift
 frames=300
 size=1280x720
-samples=4
+samples=
 while [ $# -gt 0 ]; do
   case "$1" in
     --frames) frames=$2; shift 2 ;;
@@ -28,4 +28,4 @@ printf 'advance 5\nbench %d\nquit\n' "$frames" >"$script"
 export XDG_RUNTIME_DIR=${XDG_RUNTIME_DIR:-/tmp/chainshift-xdg}
 mkdir -p "$XDG_RUNTIME_DIR"
 xvfb-run -a -s "-screen 0 ${size}x24" "$exe" view "$data/cesiumman/CesiumMan.gltf" "$data/rigify_human.glb" \
-  --size "$size" --samples "$samples" --script "$script" | grep '^view: '
+  --size "$size" ${samples:+--samples "$samples"} --script "$script" | grep '^view: '

@@ -23,7 +23,7 @@ namespace {
 struct ViewArgs {
   std::string source, target, clip, mapping, settings, weights, script, size = "1280x720";
   bool validation = false;
-  int samples = 4;
+  int samples = 0;  // not given: 4, or 1 on a CPU device
   RigArgs source_rig, target_rig;
 };
 
@@ -81,7 +81,8 @@ void register_view(CLI::App& app) {
   sub->add_option("--script", a->script,
                   "Run the UI actions of FILE (set, pair, weights, frame, advance, screenshot, save-mapping, save-settings, "
                   "bake, bake-all, bench, quit; see src/view/script.h) instead of waiting for a user");
-  sub->add_option("--samples", a->samples, "MSAA samples of the 3D views: 1, 2, 4 (default) or 8, lowered to what the device has")
+  sub->add_option("--samples", a->samples, "MSAA samples of the 3D views: 1, 2, 4 or 8, lowered to what the device has (default: 4, or 1 on a CPU "
+                  "implementation of Vulkan such as lavapipe, where 4 costs 3x the time)")
       ->check(one_of({"1", "2", "4", "8"}));
   sub->add_flag("--validation", a->validation, "Vulkan validation layer on; any message fails the run (exit code 1)");
   a->source_rig.add_to(sub, "-source", "source");

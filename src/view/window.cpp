@@ -153,7 +153,7 @@ class Window {
     render::RendererOptions ro;
     ro.width = view_width_;
     ro.height = static_cast<int>(extent_.height);
-    ro.samples = options.samples;
+    ro.samples = options.samples > 0 ? options.samples : context_->is_cpu_device() ? 1 : 4;
     renderer_.emplace(render::Renderer::create(*context_, ro).take());
     source_meshes_ = io::read_meshes(session.source()).take();
     target_meshes_ = io::read_meshes(session.target()).take();

@@ -12,7 +12,7 @@ namespace chainshift::view {
 
 struct WindowOptions {
   int width = 1280, height = 720;
-  int samples = 4;            // the renderer's MSAA samples
+  int samples = 0;            // the renderer's MSAA samples; 0: 4, or 1 on a CPU device (lavapipe)
   bool validation = false;    // VK_LAYER_KHRONOS_validation; any message fails the run at exit
   std::string script;         // --script FILE (empty: interactive)
   bool vsync = true;          // FIFO presentation; off in a script (immediate, else mailbox, when offered)

@@ -100,7 +100,7 @@ class View : public ::testing::Test {
   // it ran cleanly with the validation layer silent.
   void run_script(const std::string& script, std::vector<std::string> extra = {}, const std::string& source = data_path(kSource)) {
     const std::string file = write_text(dir_, "script.txt", script);
-    std::vector<std::string> args = {"view", source, data_path(kTarget), "--size", "640x360", "--validation", "--script", file};
+    std::vector<std::string> args = {"view", source, data_path(kTarget), "--size", "640x360", "--samples", "4", "--validation", "--script", file};
     args.insert(args.end(), extra.begin(), extra.end());
     const ProcessRun r = run(dir_, args, true);
     ASSERT_EQ(r.code, 0) << r.describe();
