@@ -193,7 +193,8 @@ TEST_F(View, BakeIsByteForByteWhatRetargetWritesWithTheSavedFiles) {
     EXPECT_EQ(read.chains.at("thigh.L").solver, Solver::kCcd);
     EXPECT_EQ(read.chains.at("thigh.R").ik, IkMode::kOff);
     EXPECT_EQ(read.defaults.iterations, 9);
-    for (const auto& pair : nlohmann::json::parse(slurp(m))["pairs"])
+    const nlohmann::json saved = nlohmann::json::parse(slurp(m));  // kept: a range-for over a temporary's member dangles
+    for (const auto& pair : saved["pairs"])
       if (pair["target_chain"] == "shoulder.L") {
         EXPECT_TRUE(pair["source_chain"].is_null());
       }
