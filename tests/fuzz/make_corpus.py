@@ -6,7 +6,10 @@ fuzzer starts from inputs that reach the skeleton, bind pose and clip code, not 
   glTF  skeleton, skin, inverse bind matrices and the first 2 animations cut to 3 keys per sampler
         (meshes, materials and images dropped), as .gltf with a data: URI and as .glb
   JSON  settings, mapping (written by `chainshift match` on the BVH seed, when build/chainshift
-        exists) and armature files
+        exists) and armature files (corpus/armature: edits of the BVH seed cesiumman_walk_3frames.bvh,
+        the rig fuzz_armature applies them to, each accepted by make_rig)
+  FBX   made by Blender, not here: blender -b --factory-startup -P tests/fuzz/make_fbx_corpus.py
+        (run from the repository root, after this script: it reads corpus/glb)
 
 Run from anywhere: python3 tests/fuzz/make_corpus.py [path/to/chainshift]
 """
@@ -137,6 +140,21 @@ def main():
     out("mapping", "armature.json", json.dumps({"chains": [{"name": "spine", "root": "Skeleton_torso_joint_1",
                                                             "end": "Skeleton_neck_joint_2"}],
                                                 "controls": [], "attach": {}, "rename": {}}))
+    # Armature edits of the cesiumman BVH seed: hand chains, renamed automatic chains, a control bone
+    # attached to a limb joint, and all of it at once.
+    arm_l, arm_r = ["Skeleton_arm_joint_L__4_", "Skeleton_arm_joint_L__2_"], ["Skeleton_arm_joint_R", "Skeleton_arm_joint_R__3_"]
+    hand = [{"name": "spine", "root": "Skeleton_torso_joint_1", "end": "Skeleton_neck_joint_2"},
+            {"name": "arm.L", "root": arm_l[0], "end": arm_l[1]}, {"name": "arm.R", "root": arm_r[0], "end": arm_r[1]},
+            {"name": "leg.L", "root": "leg_joint_L_1", "end": "leg_joint_L_5"},
+            {"name": "leg.R", "root": "leg_joint_R_1", "end": "leg_joint_R_5"}]
+    rename = {"Skeleton_arm_joint_L__4_": "arm.L", "Skeleton_arm_joint_R": "arm.R", "leg_joint_L_1": "leg.L",
+              "leg_joint_R_1": "leg.R"}
+    out("armature", "hand_chains.json", json.dumps({"chains": hand}))
+    out("armature", "rename.json", json.dumps({"rename": rename}))
+    out("armature", "controls.json", json.dumps({"controls": ["leg_joint_L_5"], "attach": {"leg_joint_R_5": "leg_joint_R_3"}}))
+    out("armature", "all.json", json.dumps({"chains": hand[:3], "controls": ["Skeleton_neck_joint_2"],
+                                            "attach": {"leg_joint_L_5": "leg_joint_L_3"}, "rename": {"arm.L": "left arm"}}))
+    out("armature", "empty.json", "{}")
     exe = sys.argv[1] if len(sys.argv) > 1 else os.path.join(HERE, "..", "..", "build", "chainshift")
     if os.path.exists(exe):
         subprocess.run([exe, "match", rig, rig, "-o", os.path.join(CORPUS, "mapping", "self.json")], check=True,

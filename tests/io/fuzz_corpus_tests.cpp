@@ -38,6 +38,33 @@ TEST(FuzzCorpus, EveryCharacterSeedLoads) {
   }
 }
 
+// The FBX seeds (tests/fuzz/make_fbx_corpus.py): binary and ASCII, each under run.sh's -max_len, each
+// with a skeleton and a clip; one has a skin (clusters), one is in centimetres with +Z up.
+TEST(FuzzCorpus, EveryFbxSeedLoads) {
+  const std::vector<std::string> files = seeds("fbx");
+  EXPECT_GE(files.size(), 4u);
+  int ascii = 0, binary = 0, skinned = 0, centimetres = 0;
+  for (const std::string& file : files) {
+    EXPECT_LE(fs::file_size(file), 65536u) << file << ": over tests/fuzz/run.sh's -max_len";
+    const Result<Character> r = io::read_fbx(file);
+    ASSERT_TRUE(r.ok()) << file << ": " << r.error().what();
+    const Character& c = r.value();
+    EXPECT_GT(c.skeleton.joint_count(), 10) << file;
+    ASSERT_FALSE(c.clips.empty()) << file << ": a seed without a clip leaves the take code unfuzzed";
+    EXPECT_GE(c.clips[0].frame_times.size(), 2u) << file;
+    std::string notes;
+    for (const std::string& n : c.notes) notes += n + "\n";
+    ascii += notes.find("FBX ASCII") != std::string::npos;
+    binary += notes.find("FBX binary") != std::string::npos;
+    centimetres += notes.find("1 file unit = 1 cm") != std::string::npos;
+    skinned += std::count(c.skeleton.deforms.begin(), c.skeleton.deforms.end(), std::uint8_t{1}) > 0;
+  }
+  EXPECT_GE(ascii, 1);
+  EXPECT_GE(binary, 1);
+  EXPECT_GE(skinned, 1);
+  EXPECT_GE(centimetres, 1);
+}
+
 TEST(FuzzCorpus, EveryJsonSeedLoads) {
   for (const std::string& file : seeds("settings")) {
     const Result<RetargetSettings> r = io::read_settings(file);
@@ -55,6 +82,17 @@ TEST(FuzzCorpus, EveryJsonSeedLoads) {
   }
   EXPECT_GE(mappings, 1);
   EXPECT_GE(armatures, 1);
+  // fuzz_armature's seeds read, and their edits build a rig on the same BVH seed.
+  const std::vector<std::string> edits = seeds("armature");
+  EXPECT_GE(edits.size(), 4u);
+  for (const std::string& file : edits) {
+    const Result<ArmatureEdits> e = io::read_armature_file(file);
+    ASSERT_TRUE(e.ok()) << file << ": " << e.error().what();
+    ArmatureOptions options;
+    options.edits = e.value();
+    const Result<Rig> edited = make_rig(character, options);
+    EXPECT_TRUE(edited.ok()) << file << ": " << edited.error().what();
+  }
 }
 
 }  // namespace
