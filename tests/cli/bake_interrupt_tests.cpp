@@ -44,21 +44,27 @@ bool has_finished_output(const fs::path& folder) {
   return false;
 }
 
-void interrupt_a_bake(int signal_number) {
+// On the CPU: twelve jobs of the 2752-frame CMU clip onto CesiumMan, one at a time: the signal comes
+// long before the last one (each takes 0.1-1 s here). On the GPU (`--device gpu`; lavapipe in CI):
+// jobs go to the device in groups of 64, and a group whose clips are retargeted is written whole, so
+// 80 jobs of CesiumMan's 48-frame walk: the signal comes while the first group is written (about
+// 5 s for all 80 here), and the second group must not run.
+void interrupt_a_bake(int signal_number, const std::string& device) {
   const std::string name = signal_number == SIGINT ? "SIGINT" : "SIGTERM";
   TempDir dir;
-  // Twelve jobs of the 2752-frame CMU clip onto CesiumMan, one at a time: the signal comes long
-  // before the last one (each takes 0.1-1 s here).
-  constexpr int kJobs = 12;
+  if (device == "gpu" && !testing::gpu_available(dir.file("probe.glb")))
+    GTEST_SKIP() << "no Vulkan device (CI=true makes this a failure)";
+  const bool gpu = device == "gpu";
+  const int kJobs = gpu ? 80 : 12;
+  const std::string clip = gpu ? "cesiumman_walk.bvh" : "cmu_01_01.bvh";
   fs::create_directories(dir.path / "sources");
   for (int k = 0; k < kJobs; ++k)
-    fs::copy_file(data_path("cmu_01_01.bvh"), dir.path / "sources" / ("take" + std::to_string(k < 10 ? 0 : 1) +
-                                                                      std::to_string(k % 10) + ".bvh"));
+    fs::copy_file(data_path(clip), dir.path / "sources" / ("take" + std::to_string(k / 10) + std::to_string(k % 10) + ".bvh"));
   const fs::path out = dir.path / "out";
   const std::string report = dir.file("report.json");
   const Spawned bake = testing::spawn_chainshift({"bake", "--source", (dir.path / "sources").string(), "--target",
                                                   data_path("cesiumman/CesiumMan.gltf"), "--out", out.string(), "--json",
-                                                  report, "--jobs", "1", "--device", "cpu"});
+                                                  report, "--jobs", "1", "--device", device});
   ASSERT_GT(bake.pid, 0) << bake.error;
   const auto start = std::chrono::steady_clock::now();
   while (!has_finished_output(out) && std::chrono::steady_clock::now() - start < std::chrono::seconds(120))
@@ -66,7 +72,8 @@ void interrupt_a_bake(int signal_number) {
   const double first_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
   ASSERT_EQ(::kill(bake.pid, signal_number), 0);
   const RunResult r = testing::wait_chainshift(bake);
-  std::printf("[interrupt] %s after the first output (%.0f ms): %s", name.c_str(), first_ms, r.err.c_str());
+  std::printf("[interrupt] %s (--device %s) after the first output (%.0f ms): %s", name.c_str(), device.c_str(), first_ms,
+              r.err.c_str());
 
   ASSERT_TRUE(r.exited) << r.describe();
   EXPECT_EQ(r.code, 128 + signal_number) << r.describe();
@@ -99,6 +106,10 @@ void interrupt_a_bake(int signal_number) {
   }
   EXPECT_GE(reported.size(), 1u);
   ASSERT_GE(not_run.size(), 1u) << "every job finished before the signal: " << r.describe();
+  if (gpu) {  // the first group of 64 is written whole, the second is not run
+    EXPECT_EQ(reported.size(), 64u) << r.describe();
+    EXPECT_EQ(not_run.size(), static_cast<size_t>(kJobs - 64)) << r.describe();
+  }
   EXPECT_EQ(j["not_run"].get<std::vector<int>>(), not_run);
   EXPECT_EQ(j["succeeded"].get<size_t>() + j["failed"].get<size_t>() + not_run.size(), static_cast<size_t>(kJobs));
   // The not-run jobs are named on stderr (the last one at least, as a number or a range's end).
@@ -107,9 +118,13 @@ void interrupt_a_bake(int signal_number) {
   EXPECT_EQ(names_in(out), reported);
 }
 
-TEST(CliBakeInterrupt, SigintKeepsFinishedOutputsAndTheReportAndListsTheJobsNotRun) { interrupt_a_bake(SIGINT); }
+TEST(CliBakeInterrupt, SigintKeepsFinishedOutputsAndTheReportAndListsTheJobsNotRun) { interrupt_a_bake(SIGINT, "cpu"); }
 
-TEST(CliBakeInterrupt, SigtermKeepsFinishedOutputsAndTheReportAndListsTheJobsNotRun) { interrupt_a_bake(SIGTERM); }
+TEST(CliBakeInterrupt, SigtermKeepsFinishedOutputsAndTheReportAndListsTheJobsNotRun) { interrupt_a_bake(SIGTERM, "cpu"); }
+
+TEST(CliBakeInterrupt, GpuSigintKeepsFinishedOutputsAndTheReportAndListsTheJobsNotRun) { interrupt_a_bake(SIGINT, "gpu"); }
+
+TEST(CliBakeInterrupt, GpuSigtermKeepsFinishedOutputsAndTheReportAndListsTheJobsNotRun) { interrupt_a_bake(SIGTERM, "gpu"); }
 
 }  // namespace
 }  // namespace chainshift

@@ -31,6 +31,7 @@ std::string data_path(const std::string& name) { return std::string(CHAINSHIFT_T
 using testing::TempDir;
 
 using testing::read_all;
+using testing::gpu_available;
 using testing::run_chainshift;
 using testing::RunResult;
 using testing::write_all;
@@ -542,20 +543,6 @@ std::vector<double> motion_numbers(const std::string& bvh_path) {
   double v = 0.0;
   while (in >> v) numbers.push_back(v);
   return numbers;
-}
-
-// True when a Vulkan device can run `--device gpu`; under CI=true its absence fails the test.
-bool gpu_available(const std::string& scratch_output) {
-  const RunResult r = run_chainshift({"retarget", kWalk, kCesiumMan, "-o", scratch_output, "--device", "gpu"});
-  if (r.succeeded()) return true;
-  const char* ci = std::getenv("CI");
-  if (ci && std::string(ci) == "true") {
-    ADD_FAILURE() << "CI=true and `--device gpu` failed:\n" << r.describe();
-  } else {
-    EXPECT_TRUE(r.failed_cleanly()) << r.describe();
-    EXPECT_NE(r.err.find("--device gpu"), std::string::npos) << r.err;
-  }
-  return false;
 }
 
 TEST(CliDevice, GpuAndCpuWriteTheSameMotion) {

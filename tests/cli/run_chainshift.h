@@ -8,6 +8,9 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <gtest/gtest.h>
+
+#include <cstdlib>
 #include <filesystem>
 #include <sstream>
 #include <string>
@@ -121,5 +124,23 @@ inline RunResult wait_chainshift(const Spawned& s) {
 }
 
 inline RunResult run_chainshift(const std::vector<std::string>& args) { return wait_chainshift(spawn_chainshift(args)); }
+
+// True when a Vulkan device can run `--device gpu` (CesiumMan's walk retargeted onto CesiumMan,
+// written to `scratch_output`); under CI=true its absence fails the calling test, elsewhere the
+// command must have failed cleanly, naming `--device gpu` (the caller then skips).
+inline bool gpu_available(const std::string& scratch_output) {
+  const std::string data = CHAINSHIFT_TEST_DATA_DIR;
+  const RunResult r = run_chainshift({"retarget", data + "/cesiumman_walk.bvh", data + "/cesiumman/CesiumMan.gltf", "-o",
+                                      scratch_output, "--device", "gpu"});
+  if (r.succeeded()) return true;
+  const char* ci = std::getenv("CI");
+  if (ci && std::string(ci) == "true") {
+    ADD_FAILURE() << "CI=true and `--device gpu` failed:\n" << r.describe();
+  } else {
+    EXPECT_TRUE(r.failed_cleanly()) << r.describe();
+    EXPECT_NE(r.err.find("--device gpu"), std::string::npos) << r.err;
+  }
+  return false;
+}
 
 }  // namespace chainshift::testing
