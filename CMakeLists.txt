@@ -55,6 +55,7 @@ if(CHAINSHIFT_BUILD_TESTS)
   find_package(GTest REQUIRED)
 endif()
 find_package(assimp REQUIRED)  # FBX reading (Debian: libassimp-dev)
+find_package(ZLIB REQUIRED)  # the FBX key scan before assimp (compressed arrays; zlib1g-dev, which libassimp-dev needs)
 
 # chainshift's own flags: warnings (errors with CHAINSHIFT_WERROR) and the sanitizers. Linked
 # PRIVATE into chainshift's targets only, and through $<BUILD_INTERFACE:...> into the libraries, so
@@ -93,7 +94,7 @@ target_compile_definitions(chainshift_io PRIVATE TINYGLTF_NO_STB_IMAGE TINYGLTF_
 # (FBX) is private too, but a static chainshift_io needs it at the host's link: the package config
 # finds it (cmake/chainshift-config.cmake.in).
 target_link_libraries(chainshift_io PUBLIC chainshift_core
-                      PRIVATE $<BUILD_INTERFACE:nlohmann_json::nlohmann_json> assimp::assimp $<BUILD_INTERFACE:chainshift_warnings>)
+                      PRIVATE $<BUILD_INTERFACE:nlohmann_json::nlohmann_json> assimp::assimp ZLIB::ZLIB $<BUILD_INTERFACE:chainshift_warnings>)
 
 # Command line.
 if(CHAINSHIFT_BUILD_CLI)

@@ -5,7 +5,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 
 packages=(cmake g++ make libglm-dev libtinygltf-dev nlohmann-json3-dev libcli11-dev googletest libgtest-dev
-          libbenchmark-dev libassimp-dev libvulkan-dev mesa-vulkan-drivers glslang-tools vulkan-validationlayers libstb-dev ffmpeg time ccache
+          libbenchmark-dev libassimp-dev zlib1g-dev libvulkan-dev mesa-vulkan-drivers glslang-tools vulkan-validationlayers libstb-dev ffmpeg time ccache
           blender python3-numpy chromium libglfw3-dev libimgui-dev xvfb xauth)
 # ffmpeg: chainshift preview's GIF/MP4 output; blender: the FBX test-data script and the Blender pose
 # check (CTest blender_pose_check); chromium: the headless check of bake --report's page (CTest

@@ -4,17 +4,22 @@
 // brought to the engine's convention (metres, +Y up) by a change of basis.
 #include <algorithm>
 #include <cctype>
+#include <charconv>
 #include <cmath>
+#include <cstdio>
 #include <cstring>
+#include <limits>
 #include <map>
 #include <set>
 #include <string_view>
+#include <vector>
 
 #include <assimp/Importer.hpp>
 #include <assimp/config.h>
 #include <assimp/metadata.h>
 #include <assimp/scene.h>
 #include <glm/gtc/type_ptr.hpp>
+#include <zlib.h>
 
 #include "chainshift/io.h"
 #include "fbx_internal.h"
@@ -112,6 +117,139 @@ Header check_header(const std::string& file, std::string_view bytes) {
   if (h.version != 0 && (h.version < 7000 || h.version >= 8000))
     fail(file, "FBX version " + std::to_string(h.version) + ": only FBX 7.x (7000-7999) is read");
   return h;
+}
+
+namespace {
+
+// Adds one curve's key values to the scan.
+template <class T>
+void add_curve(const std::string& file, const T* v, size_t n, KeyScan& scan, double max_keys) {
+  ++scan.arrays;
+  scan.values += n;
+  double keys = static_cast<double>(n);
+  for (size_t i = 0; i < n; ++i) {
+    if (!std::isfinite(static_cast<double>(v[i])))
+      fail(file, "animation curve " + std::to_string(scan.arrays) + ": key value " + std::to_string(i) + " is not a finite number");
+    if (i > 0) keys += std::abs(static_cast<double>(v[i]) - static_cast<double>(v[i - 1])) / 180.0;
+  }
+  scan.keys += keys;
+  if (scan.keys > max_keys)
+    fail_limit(file,
+               "animation curve " + std::to_string(scan.arrays) +
+                   ": the keys of the curves so far, with assimp's split of rotation jumps into 180-degree steps (assimp issue "
+                   "4395 hangs on a key of 8e17 degrees)",
+               static_cast<uint64_t>(std::min(scan.keys, 1.8e19)), static_cast<uint64_t>(max_keys), "max_total_keys");
+}
+
+// ASCII: "KeyValueFloat: *N {\n a: v,v,v...\n}".
+void scan_ascii(const std::string& file, std::string_view b, KeyScan& scan, double max_keys) {
+  constexpr std::string_view kKey = "KeyValueFloat:";
+  std::vector<double> values;
+  for (size_t at = b.find(kKey); at != std::string_view::npos; at = b.find(kKey, at + kKey.size())) {
+    const size_t open = b.find('{', at), close = open == std::string_view::npos ? open : b.find('}', open);
+    if (close == std::string_view::npos) return;
+    const size_t a = b.find("a:", open);
+    if (a == std::string_view::npos || a > close) continue;
+    values.clear();
+    const char* p = b.data() + a + 2;
+    const char* end = b.data() + close;
+    while (p < end) {
+      while (p < end && (*p == ' ' || *p == '\t' || *p == '\r' || *p == '\n' || *p == ',')) ++p;
+      if (p >= end) break;
+      double v = 0.0;
+      const auto r = std::from_chars(p, end, v);
+      if (r.ec == std::errc::result_out_of_range) {
+        values.push_back(std::numeric_limits<double>::infinity());
+        p = r.ptr;
+      } else if (r.ec != std::errc()) {
+        while (p < end && *p != ',') ++p;  // not a number: assimp's parser decides
+      } else {
+        values.push_back(v);
+        p = r.ptr;
+      }
+    }
+    add_curve(file, values.data(), values.size(), scan, max_keys);
+  }
+}
+
+// Binary: the node tree (FBX 7.5 and later: 64-bit record offsets), KeyValueFloat's float or double
+// array, raw or zlib-compressed.
+struct BinaryScan {
+  const std::string& file;
+  std::string_view b;
+  bool wide;
+  KeyScan& scan;
+  double max_keys;
+  std::vector<unsigned char> inflated;
+
+  template <class U>
+  bool read(size_t at, U& v) const {
+    if (at > b.size() || b.size() - at < sizeof(U)) return false;
+    std::memcpy(&v, b.data() + at, sizeof(U));
+    return true;
+  }
+  void array(size_t at, size_t end) {
+    char type = 0;
+    uint32_t count = 0, encoding = 0, stored = 0;
+    if (!read(at, type) || (type != 'f' && type != 'd') || !read(at + 1, count) || !read(at + 5, encoding) || !read(at + 9, stored))
+      return;
+    const size_t size = type == 'f' ? 4 : 8, data = at + 13;
+    if (data > end || end - data < stored || static_cast<uint64_t>(count) * size > b.size() * 1024ull) return;
+    const size_t bytes = static_cast<size_t>(count) * size;
+    inflated.resize(bytes);
+    if (encoding == 0) {
+      if (stored != bytes) return;
+      std::memcpy(inflated.data(), b.data() + data, bytes);
+    } else if (encoding == 1) {
+      uLongf out = static_cast<uLongf>(bytes);
+      if (uncompress(inflated.data(), &out, reinterpret_cast<const Bytef*>(b.data() + data), stored) != Z_OK || out != bytes) return;
+    } else {
+      return;
+    }
+    if (type == 'f') {
+      std::vector<float> v(count);
+      std::memcpy(v.data(), inflated.data(), bytes);
+      add_curve(file, v.data(), v.size(), scan, max_keys);
+    } else {
+      std::vector<double> v(count);
+      std::memcpy(v.data(), inflated.data(), bytes);
+      add_curve(file, v.data(), v.size(), scan, max_keys);
+    }
+  }
+  void nodes(size_t at, size_t end, int depth) {
+    const size_t head = wide ? 25 : 13;
+    while (at < end && depth < 256) {
+      uint64_t next = 0, props = 0, props_bytes = 0;
+      uint8_t name = 0;
+      if (wide) {
+        if (!read(at, next) || !read(at + 8, props) || !read(at + 16, props_bytes) || !read(at + 24, name)) return;
+      } else {
+        uint32_t n32 = 0, p32 = 0, l32 = 0;
+        if (!read(at, n32) || !read(at + 4, p32) || !read(at + 8, l32) || !read(at + 12, name)) return;
+        next = n32, props = p32, props_bytes = l32;
+      }
+      if (next == 0) return;  // the null record closing a list
+      if (next <= at || next > end || head + name > next - at) return;
+      const size_t first_prop = at + head + name;
+      if (props_bytes > next - first_prop) return;
+      if (props > 0 && b.substr(at + head, name) == "KeyValueFloat") array(first_prop, first_prop + props_bytes);
+      if (first_prop + props_bytes < next) nodes(first_prop + props_bytes, next, depth + 1);
+      at = next;
+    }
+  }
+};
+
+}  // namespace
+
+KeyScan scan_key_values(const std::string& file, std::string_view bytes, const Header& header, double max_keys) {
+  KeyScan scan;
+  if (header.binary) {
+    BinaryScan walk{file, bytes, header.version >= 7500, scan, max_keys, {}};
+    walk.nodes(27, bytes.size(), 0);
+  } else {
+    scan_ascii(file, bytes, scan, max_keys);
+  }
+  return scan;
 }
 
 glm::dmat3 axis_basis(int up_axis, int up_sign, int coord_axis, int coord_sign) {
@@ -594,6 +732,7 @@ Result<Character> read_fbx_bytes(std::string_view bytes, const std::string& name
       fail_limit(name, "the file size in bytes", bytes.size(), options.limits.max_file_bytes, "max_file_bytes");
     if (bytes.empty()) fail(name, "the file is empty");
     const fbx_detail::Header header = fbx_detail::check_header(name, bytes);
+    fbx_detail::scan_key_values(name, bytes, header, static_cast<double>(options.limits.max_total_keys));
     Assimp::Importer importer;
     // Pivots, pre/post-rotations and offsets folded into each node's transform and its animation
     // keys (no $AssimpFbx$ helper nodes); bones kept even without weights; nothing else read.

@@ -2,11 +2,15 @@
 // tests/data/fbx/make_fbx.py), matching on FBX against matching on glTF, and bad files.
 #include <gtest/gtest.h>
 
+#include <chrono>
 #include <cstring>
 #include <functional>
+#include <limits>
+#include <vector>
 #include <map>
 #include <fstream>
 #include <nlohmann/json.hpp>
+#include <zlib.h>
 
 #include "../test_util.h"
 #include "chainshift/io.h"
@@ -312,6 +316,88 @@ TEST(FbxInternals, AxisBasisIsAProperRotation) {
   EXPECT_EQ(back, glm::dvec3(0, 0, 1));  // Blender's -Y front becomes +Z
   EXPECT_THROW(io::fbx_detail::check_header("x.fbx", "hello"), Error);
   EXPECT_EQ(io::fbx_detail::check_header("x.fbx", "; FBX\nFBXHeaderExtension: {\nFBXVersion: 7300\n}").version, 7300);
+}
+
+}  // namespace
+}  // namespace chainshift
+
+namespace chainshift {
+namespace {
+
+// The key scan before assimp (issue 15: bounded time): the binary walker reads the same curves as
+// the ASCII parser does from a copy of the same file.
+TEST(FbxKeyScan, BinaryAndAsciiCopiesScanTheSameCurves) {
+  auto bytes = [](const std::string& f) {
+    std::ifstream in(data_path("fbx/" + f), std::ios::binary);
+    return std::string(std::istreambuf_iterator<char>(in), {});
+  };
+  const std::string binary = bytes("fox_m.fbx"), ascii = bytes("fox_m_ascii.fbx");
+  const auto b = io::fbx_detail::scan_key_values("fox_m.fbx", binary, io::fbx_detail::check_header("fox_m.fbx", binary), 5e7);
+  const auto a = io::fbx_detail::scan_key_values("fox_m_ascii.fbx", ascii, io::fbx_detail::check_header("fox_m_ascii.fbx", ascii), 5e7);
+  std::printf("fox_m.fbx: %zu curves, %zu key values, %.0f keys with rotation splits; the ASCII copy: %zu, %zu, %.0f\n", b.arrays,
+              b.values, b.keys, a.arrays, a.values, a.keys);
+  EXPECT_GT(b.arrays, 50u);
+  EXPECT_EQ(b.arrays, a.arrays);
+  EXPECT_EQ(b.values, a.values);
+  EXPECT_NEAR(b.keys, a.keys, 1e-3 * a.keys);
+}
+
+// A binary FBX holding one KeyValueFloat curve with the values given, raw or zlib-compressed.
+std::string binary_curve(const std::vector<float>& values, bool compressed) {
+  std::string out("Kaydara FBX Binary  \0\x1a\0", 23);
+  const uint32_t version = 7400;
+  out.append(reinterpret_cast<const char*>(&version), 4);
+  std::string data(reinterpret_cast<const char*>(values.data()), values.size() * sizeof(float));
+  if (compressed) {
+    uLongf size = compressBound(static_cast<uLong>(data.size()));
+    std::string z(size, '\0');
+    EXPECT_EQ(compress(reinterpret_cast<Bytef*>(z.data()), &size, reinterpret_cast<const Bytef*>(data.data()), data.size()), Z_OK);
+    z.resize(size);
+    data = z;
+  }
+  const std::string name = "KeyValueFloat";
+  std::string prop(1, 'f');
+  const uint32_t fields[3] = {static_cast<uint32_t>(values.size()), compressed ? 1u : 0u, static_cast<uint32_t>(data.size())};
+  prop.append(reinterpret_cast<const char*>(fields), sizeof fields);
+  prop += data;
+  const uint32_t header[3] = {static_cast<uint32_t>(out.size() + 13 + name.size() + prop.size()), 1u, static_cast<uint32_t>(prop.size())};
+  out.append(reinterpret_cast<const char*>(header), sizeof header);
+  out += static_cast<char>(name.size());
+  out += name + prop;
+  out.append(13, '\0');  // the null record closing the top level
+  return out;
+}
+
+// assimp 5.2.5 hangs on a rotation key of 8e17 degrees (its issue 4395; found by fuzz_fbx, the input
+// kept in tests/fuzz/known): the scan refuses it, ASCII and binary (raw and compressed arrays),
+// before assimp sees the bytes, with the limit named; a file of ordinary keys passes.
+TEST(FbxKeyScan, HugeRotationKeysAreRefusedBeforeAssimp) {
+  const std::string hang = std::string(CHAINSHIFT_TEST_DATA_DIR) + "/../fuzz/known/assimp_4395_rotation_hang_ascii.fbx";
+  const auto start = std::chrono::steady_clock::now();
+  const Result<Character> r = io::read_fbx(hang);
+  const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
+  ASSERT_FALSE(r.ok());
+  const std::string what = r.error().what();
+  std::printf("refused in %.1f ms: %s\n", ms, what.c_str());
+  EXPECT_EQ(what.rfind(hang + ": animation curve ", 0), 0u) << what;
+  EXPECT_NE(what.find("assimp issue 4395"), std::string::npos) << what;
+  EXPECT_NE(what.find("LoadLimits::max_total_keys"), std::string::npos) << what;
+  for (bool compressed : {false, true}) {
+    const std::string bad = binary_curve({0.0f, 10.0f, 8.0e17f}, compressed);
+    const auto h = io::fbx_detail::check_header("bad.fbx", bad);
+    EXPECT_THROW(io::fbx_detail::scan_key_values("bad.fbx", bad, h, 5e7), Error) << compressed;
+    const Result<Character> rb = io::load_character(bad, io::FileKind::kFbx, "bad.fbx");
+    ASSERT_FALSE(rb.ok());
+    EXPECT_NE(std::string(rb.error().what()).find("bad.fbx: animation curve 1: the keys of the curves so far"), std::string::npos)
+        << rb.error().what();
+    const std::string fine = binary_curve({0.0f, 90.0f, 180.0f, -45.0f}, compressed);
+    const auto scan = io::fbx_detail::scan_key_values("fine.fbx", fine, h, 5e7);
+    EXPECT_EQ(scan.arrays, 1u);
+    EXPECT_EQ(scan.values, 4u);
+    EXPECT_NEAR(scan.keys, 4.0 + (90.0 + 90.0 + 225.0) / 180.0, 1e-9);
+    const std::string nan = binary_curve({0.0f, std::numeric_limits<float>::quiet_NaN()}, compressed);
+    EXPECT_THROW(io::fbx_detail::scan_key_values("nan.fbx", nan, h, 5e7), Error);
+  }
 }
 
 }  // namespace
