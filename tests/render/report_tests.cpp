@@ -21,13 +21,15 @@
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
-#include <regex>
 #include <set>
 #include <string>
 #include <thread>
 #include <vector>
 
 #include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cctype>
 #include <nlohmann/json.hpp>
 
 #include "../cli/run_chainshift.h"
@@ -76,11 +78,25 @@ size_t count(const std::string& text, const std::string& what) {
   return n;
 }
 
+// Scanned by hand: std::regex trips GCC 12's -Wmaybe-uninitialized under the sanitizers.
 std::vector<std::string> image_sources(const std::string& html) {
   std::vector<std::string> out;
-  const std::regex img("<img[^>]*\\ssrc=\"([^\"]*)\"");
-  for (auto it = std::sregex_iterator(html.begin(), html.end(), img); it != std::sregex_iterator(); ++it) out.push_back((*it)[1]);
+  for (size_t at = html.find("<img"); at != std::string::npos; at = html.find("<img", at + 4)) {
+    const size_t end = html.find('>', at);
+    const std::string tag = html.substr(at, end == std::string::npos ? std::string::npos : end - at);
+    const size_t src = tag.find(" src=\"");
+    if (src == std::string::npos) continue;
+    const size_t close = tag.find('"', src + 6);
+    if (close != std::string::npos) out.push_back(tag.substr(src + 6, close - src - 6));
+  }
   return out;
+}
+
+// Letters, digits and -._ only, and not empty.
+bool plain_file_name(const std::string& name) {
+  return !name.empty() && std::all_of(name.begin(), name.end(), [](char c) {
+    return std::isalnum(static_cast<unsigned char>(c)) || c == '.' || c == '_' || c == '-';
+  });
 }
 
 std::string html_escape(const std::string& text) {
@@ -155,7 +171,7 @@ TEST(BakeReport, NamesAreEscapedAndFileNamesSanitised) {
   EXPECT_EQ(html.find("<b>"), std::string::npos) << "a name went onto the page unescaped";
   for (const auto& e : fs::directory_iterator(dir.path / "report")) {
     const std::string name = e.path().filename().string();
-    EXPECT_TRUE(std::regex_match(name, std::regex("[A-Za-z0-9._-]+"))) << name;
+    EXPECT_TRUE(plain_file_name(name)) << name;
   }
 }
 
