@@ -111,7 +111,8 @@ std::set<std::string> chain_names(const TempDir& dir, const std::string& source,
   EXPECT_TRUE(r.succeeded()) << r.describe();
   std::set<std::string> names;
   if (!r.succeeded()) return names;
-  for (const auto& row : nlohmann::json::parse(r.out)["mapping"]) {
+  const nlohmann::json report = nlohmann::json::parse(r.out);  // kept: a range-for over a temporary's member dangles
+  for (const auto& row : report["mapping"]) {
     names.insert(row["target_chain"].get<std::string>());
     if (row["source_chain"].is_string()) names.insert(row["source_chain"].get<std::string>());
   }
