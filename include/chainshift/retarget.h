@@ -100,6 +100,13 @@ struct JointPairing {
 
 JointPairing pair_joints(const Rig& source, int source_chain, const Rig& target, int target_chain);
 
+// The unmatched target chains a matched chain pairs through, root side first, or none. When the
+// target's chains between two matched ones are split where the source's are not (a branch: rigify's
+// spine splits at the shoulders into spine.001-003 and spine.004-006, the Trex's Hips..Head does not,
+// its arms hang from the body), the unmatched chains straight above the matched one, up to a matched
+// chain whose source is the parent chain of this one's source, are paired with it as one chain.
+std::vector<int> bridged_chains(const Rig& source, const Rig& target, const ChainMapping& mapping, int target_chain);
+
 // Everything per (source, target, mapping, settings) that a frame evaluation needs, in flat tables.
 struct RetargetPlan {
   int source_joints = 0, target_joints = 0;

@@ -195,12 +195,36 @@ ChainMapping match_chains(const Rig& source, const Rig& target, const MatchWeigh
     for (int s = 0; s < ns; ++s)
       if (target_side[t] != source_side[s]) excess[static_cast<size_t>(t) * ns + s] = 0.0;
   const Assignment a = solve_assignment_max_with_forced(excess, nt, ns, {{0, 0}});
+  std::vector<int> row_to_col = a.row_to_col;
+  // A limb is taken at its root-side chain: a source chain assigned to a target chain whose parent
+  // chains (same side) are left unmatched moves up to the nearest of them when it scores above min_score there
+  // and the parent's length is nearer its own (a Trex's arm took rigify's thumb, 0.04 of height
+  // long, because the thumb points down like the Trex's arm; the human arm, 0.42 against 0.35,
+  // stayed unmatched).
+  for (bool moved = true; moved;) {
+    moved = false;
+    for (int t = 1; t < nt; ++t) {
+      const int s = row_to_col[t];
+      if (s < 0 || excess[static_cast<size_t>(t) * ns + s] <= 0.0) continue;
+      const float ls = chain_features(source, s).length;
+      const float lt = std::abs(chain_features(target, t).length - ls);
+      for (int u = target.armature.chains[t].parent_chain; u > 0 && row_to_col[u] < 0 && target_side[u] == target_side[t];
+           u = target.armature.chains[u].parent_chain) {
+        if (score[static_cast<size_t>(u) * ns + s] < w.min_score || std::abs(chain_features(target, u).length - ls) >= lt)
+          continue;
+        row_to_col[u] = s;
+        row_to_col[t] = -1;
+        moved = true;
+        break;
+      }
+    }
+  }
   ChainMapping m;
   m.pairs.resize(nt);
   for (int t = 0; t < nt; ++t) {
     ChainPair& p = m.pairs[t];
     p.target_chain = t;
-    const int s = a.row_to_col[t];
+    const int s = row_to_col[t];
     if (s < 0) continue;
     p.score = static_cast<float>(score[static_cast<size_t>(t) * ns + s]);
     // A pair of zero excess (below min_score, or of different sides) is no pair.

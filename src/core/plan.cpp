@@ -66,6 +66,9 @@ struct ChainGeometry {
   int foot = -1;
   int knee = -1;         // leg: the knee node (before the ankle), or -1
   float knee_arc = 0.0f;
+  // Leg with a knee: the arc of the hip, the last node before the knee that has not yet descended
+  // (a fifth of the knee's drop); beyond the first joint when the leg starts with a level bone.
+  float hip_arc = 0.0f;
   // Limb: the arc positions of the ends of its two main bones (shoulder, elbow, wrist), when two
   // adjacent bones carry most of its reach; empty otherwise.
   std::vector<float> limb_arc;
@@ -158,6 +161,12 @@ ChainGeometry chain_geometry(const Rig& r, const Chain& c) {
         break;
       }
     }
+    if (g.knee >= 0) {
+      const float knee_drop = poly[first].y - canon(r, g.nodes[static_cast<size_t>(g.knee)].back()).y;
+      for (int i = 0; i < g.knee; ++i)
+        if (poly[first].y - canon(r, g.nodes[static_cast<size_t>(i)].back()).y < 0.2f * knee_drop)
+          g.hip_arc = a[index_of(g.nodes[static_cast<size_t>(i)].back())];
+    }
   }
   return g;
 }
@@ -192,22 +201,26 @@ std::vector<float> normalised(const ChainGeometry& g, bool anchored) {
 
 }  // namespace
 
-JointPairing pair_joints(const Rig& source, int source_chain, const Rig& target, int target_chain) {
-  const ChainGeometry gs = chain_geometry(source, source.armature.chains[source_chain]);
-  const ChainGeometry gt = chain_geometry(target, target.armature.chains[target_chain]);
+namespace {
+
+JointPairing pair_chains(const Rig& source, const Chain& source_chain, int source_side, const Rig& target,
+                         const Chain& target_chain, int target_side) {
+  const ChainGeometry gs = chain_geometry(source, source_chain);
+  const ChainGeometry gt = chain_geometry(target, target_chain);
   const bool legs = gs.ankle >= 0 && gt.ankle >= 0;
   // Arms (both chains off the midline, neither descending like a leg, by 40 % of height or more)
   // with main bones on both sides are anchored at them, so that an extra hand, slot or clavicle bone
   // cannot shift the elbow.
-  const bool limbs = !legs && !gs.limb_arc.empty() && !gt.limb_arc.empty() && chain_side(source, source_chain) != 0 &&
-                     chain_side(target, target_chain) != 0 && gs.descent < 0.4f && gt.descent < 0.4f;
-  // Legs with a knee on both sides: branch point -> knee, knee -> ankle, ankle -> end, and the target
-  // knee takes the source knee (a plantigrade knee onto a reverse-jointed leg's knee, not its hock).
+  const bool limbs = !legs && !gs.limb_arc.empty() && !gt.limb_arc.empty() && source_side != 0 && target_side != 0 &&
+                     gs.descent < 0.4f && gt.descent < 0.4f;
+  // Legs with a knee on both sides: branch point -> hip, hip -> knee, knee -> ankle, ankle -> end, and
+  // the target knee takes the source knee (a plantigrade knee onto a reverse-jointed leg's knee, not
+  // its hock). The hip stop keeps a level hip-width bone (the Trex's BackLeg) off the thigh.
   const bool knees = legs && gs.knee >= 0 && gt.knee >= 0;
   auto coordinates = [&](const ChainGeometry& g) {
     // Arms: branch point -> shoulder, shoulder -> elbow, elbow -> wrist, wrist -> end.
     if (limbs) return piecewise(g, {0.0f, g.limb_arc[0], g.limb_arc[1], g.limb_arc[2], g.total});
-    if (knees) return piecewise(g, {0.0f, g.knee_arc, g.ankle_arc, g.total});
+    if (knees) return piecewise(g, {0.0f, g.hip_arc, g.knee_arc, g.ankle_arc, g.total});
     return normalised(g, legs);
   };
   const std::vector<float> xs = coordinates(gs), xt = coordinates(gt);
@@ -250,6 +263,36 @@ JointPairing pair_joints(const Rig& source, int source_chain, const Rig& target,
     for (size_t i = 0; i < T; ++i)
       if (xt[i] < 1.0f && xs[static_cast<size_t>(p.source_node[i])] >= 1.0f) p.driven[i] = 0;
   return p;
+}
+
+}  // namespace
+
+JointPairing pair_joints(const Rig& source, int source_chain, const Rig& target, int target_chain) {
+  return pair_chains(source, source.armature.chains[source_chain], chain_side(source, source_chain), target,
+                     target.armature.chains[target_chain], chain_side(target, target_chain));
+}
+
+std::vector<int> bridged_chains(const Rig& source, const Rig& target, const ChainMapping& mapping, int target_chain) {
+  std::vector<int> path;
+  if (target_chain <= 0 || static_cast<size_t>(target_chain) >= mapping.pairs.size()) return path;
+  const int s = mapping.pairs[static_cast<size_t>(target_chain)].source_chain;
+  if (s <= 0) return path;
+  const Armature& ta = target.armature;
+  const int side = chain_side(target, target_chain);
+  int c = target_chain;
+  for (int u = ta.chains[c].parent_chain; u > 0; c = u, u = ta.chains[u].parent_chain) {
+    if (mapping.pairs[static_cast<size_t>(u)].source_chain >= 0) break;
+    // Only a chain that continues straight into the next one (split there by a branch) and lies on
+    // the same side.
+    if (ta.parent_of(*target.skeleton, ta.chains[c].joints.front()) != ta.chains[u].joints.back() ||
+        ta.chains[u].virtual_end >= 0 || chain_side(target, u) != side)
+      return {};
+    path.insert(path.begin(), u);
+  }
+  if (path.empty()) return path;
+  const int above = ta.chains[path.front()].parent_chain;
+  if (above < 0 || mapping.pairs[static_cast<size_t>(above)].source_chain != source.armature.chains[s].parent_chain) return {};
+  return path;
 }
 
 namespace {
@@ -407,8 +450,10 @@ RetargetPlan compile(const Rig& source, const Rig& target, const ChainMapping& m
     for (size_t k = 0; k < mapping.pairs.size(); ++k) {
       const ChainPair& pair = mapping.pairs[k];
       if (pair.source_chain <= 0 || pair.target_chain <= 0) continue;
-      if (target.armature.chains[pair.target_chain].parent_chain != 0 || source.armature.chains[pair.source_chain].parent_chain != 0)
-        continue;
+      const std::vector<int> bridge = bridged_chains(source, target, mapping, pair.target_chain);
+      const int parent = bridge.empty() ? target.armature.chains[pair.target_chain].parent_chain
+                                        : target.armature.chains[bridge.front()].parent_chain;
+      if (parent != 0 || source.armature.chains[pair.source_chain].parent_chain != 0) continue;
       if (chain_side(target, pair.target_chain) != 0) continue;
       const glm::vec3 c = target.frame.point(world_pos(ts, target.armature.chains[pair.target_chain].joints.back())) - target.frame.point(tp);
       if (c.y + c.z > best) best = c.y + c.z, spine = static_cast<int>(k);
@@ -429,9 +474,19 @@ RetargetPlan compile(const Rig& source, const Rig& target, const ChainMapping& m
 
   for (const ChainPair& pair : mapping.pairs) {
     if (pair.source_chain < 0 || pair.target_chain == 0) continue;
-    const Chain& tc = target.armature.chains[pair.target_chain];
+    // A target chain bridged to its unmatched parent chains (bridged_chains) pairs as one chain with them.
+    Chain bridged = target.armature.chains[pair.target_chain];
+    const std::vector<int> bridge = bridged_chains(source, target, mapping, pair.target_chain);
+    if (!bridge.empty()) {
+      std::vector<int> joints;
+      for (int u : bridge) joints.insert(joints.end(), target.armature.chains[u].joints.begin(), target.armature.chains[u].joints.end());
+      bridged.joints.insert(bridged.joints.begin(), joints.begin(), joints.end());
+      bridged.parent_chain = target.armature.chains[bridge.front()].parent_chain;
+    }
+    const Chain& tc = bridged;
     const Chain& sc = source.armature.chains[pair.source_chain];
-    const JointPairing jp = pair_joints(source, pair.source_chain, target, pair.target_chain);
+    const JointPairing jp = pair_chains(source, sc, chain_side(source, pair.source_chain), target, tc,
+                                        chain_side(target, pair.target_chain));
     const size_t T = jp.target_nodes.size();
     for (size_t i = 0; i < T; ++i) {
       if (!jp.driven[i]) continue;
