@@ -41,13 +41,19 @@ void run_match(const MatchArgs& a) {
     std::cout << io::mapping_to_json(a.source, s, a.target, t, m);
     return;
   }
+  // Unmatched chains that a matched chain below them pairs through (bridged_chains).
+  std::vector<int> bridged_into(m.pairs.size(), -1);
+  for (const ChainPair& p : m.pairs)
+    for (int u : bridged_chains(s, t, m, p.target_chain)) bridged_into[static_cast<size_t>(u)] = p.target_chain;
   std::printf("%-26s %-58s %-26s %6s %6s\n", "target chain", "joints", "source chain", "score", "conf");
   for (const ChainPair& p : m.pairs) {
     const Chain& tc = t.armature.chains[p.target_chain];
+    std::string note = p.source_chain >= 0 && p.confidence < 0 ? "  (its best source went elsewhere)" : "";
+    if (const int into = bridged_into[static_cast<size_t>(p.target_chain)]; into >= 0)
+      note = "  (paired with " + t.armature.chains[static_cast<size_t>(into)].name + "'s source, as one chain)";
     std::printf("%-26s %-58s %-26s %6.3f %6.3f%s\n", tc.name.c_str(), joint_list(t, tc).c_str(),
                 p.source_chain >= 0 ? s.armature.chains[p.source_chain].name.c_str() : "-", p.score,
-                p.source_chain >= 0 ? p.confidence : 0.0f,
-                p.source_chain >= 0 && p.confidence < 0 ? "  (its best source went elsewhere)" : "");
+                p.source_chain >= 0 ? p.confidence : 0.0f, note.c_str());
   }
   if (!a.output.empty()) std::printf("mapping written to %s\n", a.output.c_str());
 }

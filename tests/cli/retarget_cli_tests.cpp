@@ -166,6 +166,21 @@ TEST(CliRetarget, FpsResamples) {
   EXPECT_NEAR(added["fps"].get<double>(), 30.0, 0.1);
 }
 
+// `match` names the unmatched chains a matched chain pairs through (bridged_chains): rigify's
+// torso chain goes with its neck chain onto the Trex's one spine chain.
+TEST(CliMatch, ShowsTheChainsPairedThroughAsOne) {
+  const RunResult m = run_chainshift({"match", data_path("quaternius/Trex.glb"), kRigify});
+  ASSERT_TRUE(m.succeeded()) << m.describe();
+  int bridged = 0;
+  for (const std::string& line : testing::lines_of(m.out)) {
+    if (line.find("as one chain") == std::string::npos) continue;
+    ++bridged;
+    EXPECT_EQ(line.rfind("spine.001 ", 0), 0u) << line;
+    EXPECT_NE(line.find("(paired with spine.004's source, as one chain)"), std::string::npos) << line;
+  }
+  EXPECT_EQ(bridged, 1) << m.out;
+}
+
 TEST(CliRetarget, HandEditedMappingIsUsedAsIs) {
   TempDir dir;
   const std::string mapping = dir.file("mapping.json");
