@@ -144,8 +144,10 @@ Result<Character> read_gltf(const std::string& path, const LoadOptions& options 
 // converted by a change of basis to metres, +Y up, +Z front, so every transform, key and position
 // comes out in the engine's convention. Every take (AnimStack) with a key on the skeleton becomes a
 // Clip named as in the file ("mixamo.com", "Armature|Walk"), LINEAR, times in seconds. Names are
-// kept as written ("mixamorig:Hips"). A target read from FBX is written as a skeleton-only glTF
-// (its meshes are not carried over).
+// kept as written ("mixamorig:Hips"). The meshes are kept in the bind pose's world space (read_meshes):
+// skinned by their clusters (the four largest weights), a mesh without clusters rigid with the
+// joint above it; polygons split into fans; materials give their diffuse colour and opacity
+// (textures are not read).
 Result<Character> read_fbx(const std::string& path, const LoadOptions& options = default_load_options());
 
 // BVH: ROOT / JOINT / End Site, OFFSET, CHANNELS (3 or 6, any order), MOTION. End Sites become leaf
@@ -157,8 +159,10 @@ Result<Character> read_bvh(const std::string& path, const LoadOptions& options =
 // Writes `target` back with every original element of its asset (meshes, materials, images,
 // skins, other animations) plus `new_clips` as new animations (LINEAR samplers, times in seconds).
 // Output kind by extension: .glb (one binary file) or .gltf (JSON + a .bin named after it, images
-// copied beside it). A target read from BVH or FBX is written as a skeleton-only glTF (one node per
-// joint under its ancestor nodes, with the new animations; no mesh).
+// copied beside it). A target read from BVH is written as a skeleton-only glTF (one node per joint
+// under its ancestor nodes, with the new animations; no mesh); one read from FBX the same with its
+// meshes (read_meshes) skinned to those joints: one skin (inverse bind = Skeleton::offset), one mesh
+// node per primitive at the scene's root, one material (base colour) per primitive.
 Status write_gltf(const Character& target, std::span<const Clip> new_clips, const std::string& out_path);
 
 struct BvhWriteOptions {
@@ -224,8 +228,8 @@ struct CharacterMeshes {
 };
 
 // The triangle meshes of a character read from glTF (the nodes of the default scene, or of every
-// scene when there is none, that hang below or are skinned to the skeleton). A BVH or FBX
-// character has none here: an empty result, not an error. Errors: a malformed accessor, named as
+// scene when there is none, that hang below or are skinned to the skeleton), or from FBX (kept by
+// read_fbx). A BVH character has none here: an empty result, not an error. Errors: a malformed accessor, named as
 // the reader names it.
 Result<CharacterMeshes> read_meshes(const Character& character);
 

@@ -1,4 +1,4 @@
-// Internals of the FBX reader, exposed for the tests only.
+// Internals of the FBX reader: the asset it keeps (for src/io), and helpers exposed for the tests.
 #pragma once
 
 #include <cstddef>
@@ -6,6 +6,18 @@
 #include <string_view>
 
 #include <glm/glm.hpp>
+
+#include "chainshift/io.h"
+
+namespace chainshift::io {
+
+// What the FBX reader keeps for the writer and the renderers (Character::asset of an FBX
+// character): its meshes, in the bind pose's world space.
+struct FbxAsset {
+  CharacterMeshes meshes;
+};
+
+}  // namespace chainshift::io
 
 namespace chainshift::io::fbx_detail {
 

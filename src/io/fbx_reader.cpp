@@ -16,6 +16,7 @@
 
 #include <assimp/Importer.hpp>
 #include <assimp/config.h>
+#include <assimp/material.h>
 #include <assimp/metadata.h>
 #include <assimp/scene.h>
 #include <glm/gtc/type_ptr.hpp>
@@ -322,6 +323,7 @@ class FbxBuilder {
     build_skeleton(ch.skeleton);
     build_clips(ch);
     ch.skeleton.validate(file_);
+    build_meshes(ch);
     return ch;
   }
 
@@ -431,6 +433,7 @@ class FbxBuilder {
           continue;
         }
         bind_mesh_bones(*scene_.mMeshes[mi], mesh_world);
+        mesh_world_[mi] = mesh_world;
         pending.erase(pending.begin() + static_cast<std::ptrdiff_t>(k));
         progress = true;
       }
@@ -440,7 +443,8 @@ class FbxBuilder {
         for (size_t n = 0; n < nodes_.size() && mesh_node < 0; ++n)
           for (unsigned m = 0; m < nodes_[n].node->mNumMeshes; ++m)
             if (nodes_[n].node->mMeshes[m] == mi) mesh_node = static_cast<int>(n);
-        bind_mesh_bones(*scene_.mMeshes[mi], mesh_node >= 0 ? nodes_[mesh_node].world : glm::dmat4(1.0));
+        mesh_world_[mi] = mesh_node >= 0 ? nodes_[mesh_node].world : glm::dmat4(1.0);
+        bind_mesh_bones(*scene_.mMeshes[mi], mesh_world_[mi]);
         pending.erase(pending.begin());
       }
     }
@@ -704,6 +708,114 @@ class FbxBuilder {
     }
   }
 
+  int node_of_mesh(unsigned mi) const {
+    for (size_t n = 0; n < nodes_.size(); ++n)
+      for (unsigned m = 0; m < nodes_[n].node->mNumMeshes; ++m)
+        if (nodes_[n].node->mMeshes[m] == mi) return static_cast<int>(n);
+    return -1;
+  }
+
+  // The triangle meshes in the bind pose's world space (io::read_meshes' form), kept in the
+  // character's asset so that a glTF written for this target carries them (write_gltf) and the
+  // renderers draw them. A mesh is skinned by its clusters (the four largest weights per vertex,
+  // renormalised); a mesh without clusters, or a vertex without weights, follows the nearest joint
+  // above the mesh node (the root when there is none). Polygons are split into fans; points and
+  // lines are skipped. Materials give their diffuse colour and opacity; textures are not read.
+  void build_meshes(Character& ch) {
+    auto asset = std::make_shared<FbxAsset>();
+    for (unsigned mi = 0; mi < scene_.mNumMeshes; ++mi) {
+      const aiMesh* mesh = scene_.mMeshes[mi];
+      if (!mesh || !mesh->HasPositions() || mesh->mNumVertices == 0) continue;
+      const int mesh_node = node_of_mesh(mi);
+      const auto at = mesh_world_.find(mi);
+      const glm::dmat4 world = at != mesh_world_.end() ? at->second : mesh_node >= 0 ? nodes_[mesh_node].world : glm::dmat4(1.0);
+      const glm::dmat3 normal_matrix = basis_.rotation * glm::transpose(glm::inverse(glm::dmat3(world)));
+      const bool flip = glm::determinant(basis_.rotation) * glm::determinant(glm::dmat3(world)) < 0.0;
+      int rigid = 0;
+      for (int p = mesh_node; p != -1; p = nodes_[p].parent)
+        if (const auto it = joint_of_node_.find(p); it != joint_of_node_.end()) {
+          rigid = it->second;
+          break;
+        }
+      MeshPrimitive prim;
+      prim.name = std::string(mesh->mName.C_Str()) + "/0";
+      const unsigned nv = mesh->mNumVertices;
+      prim.positions.resize(nv);
+      prim.normals.assign(nv, glm::vec3(0.0f));
+      for (unsigned v = 0; v < nv; ++v) {
+        const aiVector3D& q = mesh->mVertices[v];
+        prim.positions[v] = glm::vec3(basis_.point(glm::dvec3(world * glm::dvec4(q.x, q.y, q.z, 1.0))));
+        if (mesh->HasNormals()) {
+          const aiVector3D& n = mesh->mNormals[v];
+          const glm::dvec3 m = normal_matrix * glm::dvec3(n.x, n.y, n.z);
+          if (glm::length(m) > 0.0) prim.normals[v] = glm::vec3(glm::normalize(m));
+        }
+      }
+      if (mesh->HasTextureCoords(0)) {
+        prim.uvs.resize(nv);
+        for (unsigned v = 0; v < nv; ++v) prim.uvs[v] = {mesh->mTextureCoords[0][v].x, 1.0f - mesh->mTextureCoords[0][v].y};
+      }
+      for (unsigned f = 0; f < mesh->mNumFaces; ++f) {
+        const aiFace& face = mesh->mFaces[f];
+        for (unsigned k = 1; k + 1 < face.mNumIndices; ++k) {
+          const unsigned a = face.mIndices[0], b = face.mIndices[k], c = face.mIndices[k + 1];
+          if (a >= nv || b >= nv || c >= nv) fail(file_, "mesh '" + std::string(mesh->mName.C_Str()) + "': a face index is out of range");
+          if (flip) prim.indices.insert(prim.indices.end(), {a, c, b});
+          else prim.indices.insert(prim.indices.end(), {a, b, c});
+        }
+      }
+      if (prim.indices.empty()) continue;
+      if (!mesh->HasNormals()) {  // area-weighted face normals
+        for (size_t t = 0; t + 2 < prim.indices.size(); t += 3) {
+          const glm::vec3 &a = prim.positions[prim.indices[t]], &b = prim.positions[prim.indices[t + 1]], &c = prim.positions[prim.indices[t + 2]];
+          const glm::vec3 n = glm::cross(b - a, c - a);
+          for (int k = 0; k < 3; ++k) prim.normals[prim.indices[t + k]] += n;
+        }
+        for (glm::vec3& n : prim.normals) n = glm::length(n) > 0.0f ? glm::normalize(n) : glm::vec3(0, 1, 0);
+      }
+      std::vector<std::vector<std::pair<float, int>>> influences(nv);
+      for (unsigned bi = 0; bi < mesh->mNumBones; ++bi) {
+        const aiBone* bone = mesh->mBones[bi];
+        if (!bone) continue;
+        const auto node = by_name_.find(bone->mName.C_Str());
+        if (node == by_name_.end()) continue;
+        const auto joint = joint_of_node_.find(node->second);
+        if (joint == joint_of_node_.end()) continue;
+        for (unsigned w = 0; w < bone->mNumWeights; ++w) {
+          const aiVertexWeight& vw = bone->mWeights[w];
+          if (vw.mVertexId < nv && vw.mWeight > 0.0f && std::isfinite(vw.mWeight)) influences[vw.mVertexId].push_back({vw.mWeight, joint->second});
+        }
+      }
+      prim.joints.resize(nv);
+      prim.weights.resize(nv);
+      for (unsigned v = 0; v < nv; ++v) {
+        auto& in = influences[v];
+        std::sort(in.begin(), in.end(), [](const auto& x, const auto& y) { return x.first > y.first || (x.first == y.first && x.second < y.second); });
+        if (in.size() > 4) in.resize(4);
+        float total = 0.0f;
+        for (const auto& [w, j] : in) total += w;
+        glm::uvec4 js(static_cast<unsigned>(rigid), 0, 0, 0);
+        glm::vec4 ws(1.0f, 0.0f, 0.0f, 0.0f);
+        if (total > 0.0f) {
+          ws = glm::vec4(0.0f);
+          for (size_t k = 0; k < in.size(); ++k) js[static_cast<int>(k)] = static_cast<unsigned>(in[k].second), ws[static_cast<int>(k)] = in[k].first / total;
+        }
+        prim.joints[v] = js;
+        prim.weights[v] = ws;
+      }
+      if (mesh->mMaterialIndex < scene_.mNumMaterials && scene_.mMaterials[mesh->mMaterialIndex]) {
+        const aiMaterial* mat = scene_.mMaterials[mesh->mMaterialIndex];
+        aiColor4D diffuse;
+        if (mat->Get(AI_MATKEY_COLOR_DIFFUSE, diffuse) == AI_SUCCESS)
+          prim.base_color = glm::clamp(glm::vec4(diffuse.r, diffuse.g, diffuse.b, 1.0f), 0.0f, 1.0f);
+        float opacity = 1.0f;
+        if (mat->Get(AI_MATKEY_OPACITY, opacity) == AI_SUCCESS && std::isfinite(opacity)) prim.base_color.a = std::clamp(opacity, 0.0f, 1.0f);
+      }
+      asset->meshes.primitives.push_back(std::move(prim));
+    }
+    ch.asset = std::move(asset);
+  }
+
   struct Bone {
     glm::dmat4 bind_world{1.0};  // file space
     bool has_bind = false;
@@ -716,6 +828,7 @@ class FbxBuilder {
   std::vector<FlatNode> nodes_;
   std::map<std::string, int> by_name_;
   std::map<int, Bone> bones_;
+  std::map<unsigned, glm::dmat4> mesh_world_;  // per mesh: its node's world matrix at bind time (file space)
   std::vector<int> order_;
   std::map<int, int> joint_of_node_;
   std::vector<int> ancestors_;

@@ -14,6 +14,7 @@
 #include <nlohmann/json.hpp>
 
 #include "chainshift/io.h"
+#include "fbx_internal.h"
 #include "gltf_internal.h"
 #include "io_util.h"
 
@@ -776,7 +777,10 @@ Result<Character> read_document(const std::string& path, const std::string& byte
         if (std::abs(om[0][3]) + std::abs(om[1][3]) + std::abs(om[2][3]) + std::abs(om[3][3] - 1.0f) > 1e-5f)
           return Error(path + ": skin " + std::to_string(skin_index) + ": inverse bind matrix of joint '" +
                        m.nodes[skin.joints[k]].name + "' is not affine (its last row is not 0, 0, 0, 1)");
-        if (std::abs(glm::determinant(om)) < 1e-12f)
+        // Singular relative to its scale (a joint scaled by 1e4, a Z-up cm armature under a x100 node,
+        // has a determinant of 1e-12 and is fine).
+        const float axes = glm::length(glm::vec3(om[0])) * glm::length(glm::vec3(om[1])) * glm::length(glm::vec3(om[2]));
+        if (!(axes > 0.0f) || !(std::abs(glm::determinant(glm::mat3(om))) >= 1e-6f * axes))
           return Error(path + ": skin " + std::to_string(skin_index) + ": inverse bind matrix of joint '" +
                        m.nodes[skin.joints[k]].name + "' is singular");
         world_reading[k] = glm::inverse(om);
@@ -987,6 +991,7 @@ Result<Character> read_gltf_bytes(std::string_view bytes_in, bool binary, const 
 
 Result<CharacterMeshes> read_meshes(const Character& character) {
   CharacterMeshes out;
+  if (character.format == FileFormat::kFbx && character.asset) return static_cast<const FbxAsset*>(character.asset.get())->meshes;
   if (character.format != FileFormat::kGltf || !character.asset) return out;
   const std::string& file = character.path;
   try {

@@ -194,12 +194,94 @@ std::shared_ptr<GltfAsset> skeleton_document(const Skeleton& s) {
   return asset;
 }
 
+// An accessor over raw little-endian values (vertex attributes, indices, matrices).
+int append_raw_accessor(tinygltf::Model& m, const void* data, size_t bytes, int component, int type, size_t count) {
+  tinygltf::Accessor a;
+  a.bufferView = append_view(m, data, bytes);
+  a.componentType = component;
+  a.type = type;
+  a.count = count;
+  m.accessors.push_back(a);
+  return static_cast<int>(m.accessors.size()) - 1;
+}
+
+// The skeleton document with a character's meshes (io::read_meshes' form: bind-pose world space,
+// skeleton joints) as skinned meshes: one skin over every joint (inverse bind = Skeleton::offset),
+// one mesh node per primitive at the scene's root, one material per primitive (its base colour).
+std::shared_ptr<GltfAsset> mesh_document(const Skeleton& s, const CharacterMeshes& meshes) {
+  std::shared_ptr<GltfAsset> asset = skeleton_document(s);
+  if (meshes.primitives.empty()) return asset;
+  tinygltf::Model& m = asset->model;
+  tinygltf::Skin skin;
+  skin.name = "skeleton";
+  skin.joints = asset->joint_nodes;
+  skin.skeleton = asset->joint_nodes.empty() ? -1 : asset->joint_nodes[0];
+  std::vector<float> ibm;
+  for (int j = 0; j < s.joint_count(); ++j) {
+    const float* p = &s.offset[static_cast<size_t>(j)][0][0];
+    ibm.insert(ibm.end(), p, p + 16);
+  }
+  skin.inverseBindMatrices = append_raw_accessor(m, ibm.data(), ibm.size() * sizeof(float), TINYGLTF_COMPONENT_TYPE_FLOAT,
+                                                 TINYGLTF_TYPE_MAT4, static_cast<size_t>(s.joint_count()));
+  m.skins.push_back(skin);
+  for (const MeshPrimitive& p : meshes.primitives) {
+    if (p.positions.empty() || p.indices.empty()) continue;
+    tinygltf::Primitive prim;
+    prim.mode = TINYGLTF_MODE_TRIANGLES;
+    std::vector<float> values;
+    for (const glm::vec3& v : p.positions) values.insert(values.end(), {v.x, v.y, v.z});
+    prim.attributes["POSITION"] = append_accessor(m, values, TINYGLTF_TYPE_VEC3, true);  // bounds required
+    values.clear();
+    for (const glm::vec3& v : p.normals) values.insert(values.end(), {v.x, v.y, v.z});
+    if (p.normals.size() == p.positions.size()) prim.attributes["NORMAL"] = append_accessor(m, values, TINYGLTF_TYPE_VEC3, false);
+    values.clear();
+    for (const glm::vec2& v : p.uvs) values.insert(values.end(), {v.x, v.y});
+    if (p.uvs.size() == p.positions.size()) prim.attributes["TEXCOORD_0"] = append_accessor(m, values, TINYGLTF_TYPE_VEC2, false);
+    std::vector<std::uint16_t> joints;
+    for (const glm::uvec4& j : p.joints)
+      for (int k = 0; k < 4; ++k) joints.push_back(static_cast<std::uint16_t>(j[k]));
+    values.clear();
+    for (const glm::vec4& w : p.weights) values.insert(values.end(), {w.x, w.y, w.z, w.w});
+    if (p.joints.size() == p.positions.size() && p.weights.size() == p.positions.size()) {
+      prim.attributes["JOINTS_0"] = append_raw_accessor(m, joints.data(), joints.size() * sizeof(std::uint16_t),
+                                                        TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT, TINYGLTF_TYPE_VEC4, p.joints.size());
+      prim.attributes["WEIGHTS_0"] = append_accessor(m, values, TINYGLTF_TYPE_VEC4, false);
+    }
+    prim.indices = append_raw_accessor(m, p.indices.data(), p.indices.size() * sizeof(std::uint32_t),
+                                       TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT, TINYGLTF_TYPE_SCALAR, p.indices.size());
+    tinygltf::Material material;
+    material.name = p.name;
+    material.pbrMetallicRoughness.baseColorFactor = {p.base_color.r, p.base_color.g, p.base_color.b, p.base_color.a};
+    material.pbrMetallicRoughness.metallicFactor = 0.0;
+    material.pbrMetallicRoughness.roughnessFactor = 0.8;
+    if (p.base_color.a < 1.0f) material.alphaMode = "BLEND";
+    m.materials.push_back(material);
+    prim.material = static_cast<int>(m.materials.size()) - 1;
+    tinygltf::Mesh mesh;
+    mesh.name = p.name;
+    mesh.primitives.push_back(prim);
+    m.meshes.push_back(mesh);
+    tinygltf::Node node;
+    node.name = p.name;
+    node.mesh = static_cast<int>(m.meshes.size()) - 1;
+    node.skin = 0;
+    m.nodes.push_back(node);
+    m.scenes[0].nodes.push_back(static_cast<int>(m.nodes.size()) - 1);
+  }
+  return asset;
+}
+
 }  // namespace
 
 Status write_gltf(const Character& target, std::span<const Clip> new_clips, const std::string& out_path) {
   try {
     std::shared_ptr<const GltfAsset> source = std::static_pointer_cast<const GltfAsset>(target.asset);
-    if (target.format != FileFormat::kGltf || !source) source = skeleton_document(target.skeleton);
+    // A target read from BVH has no meshes; one read from FBX carries its meshes (read_meshes).
+    if (target.format != FileFormat::kGltf || !source) {
+      const Result<CharacterMeshes> meshes = read_meshes(target);
+      if (!meshes) return meshes.error();
+      source = mesh_document(target.skeleton, meshes.value());
+    }
     const fs::path out(out_path);
     std::string ext = out.extension().string();
     std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return static_cast<char>(std::tolower(c)); });

@@ -1,5 +1,5 @@
 // FBX through the command: inspect, match, retarget and bake take .fbx sources and targets; an FBX
-// target is written as a skeleton-only glTF; a bad FBX is exit code 1 with the file named.
+// target is written as a glTF with its meshes; a bad FBX is exit code 1 with the file named.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -38,20 +38,19 @@ TEST(FbxCli, InspectMatchRetargetAndBakeTakeFbx) {
   ASSERT_EQ(r.code, 0) << r.describe();
   const Character robot = io::load_character(out).take();
   EXPECT_EQ(robot.clips.size(), 15u);  // 14 of its own + the new one
-  // glTF source onto an FBX target: a skeleton-only glTF with the target's joints and the clip.
+  // glTF source onto an FBX target: a glTF with the target's joints, its meshes skinned to them, and
+  // the clip; it reads back as the same character.
   const std::string out2 = dir.file("fox_on_wolf.gltf");
   r = run_chainshift({"retarget", data_path("Fox.glb"), data_path("fbx/wolf_cm_z.fbx"), "-o", out2, "--clip", "Run"});
   ASSERT_EQ(r.code, 0) << r.describe();
-  // (no skin: chainshift reads it back as no character; its nodes and animation are checked as JSON)
-  const nlohmann::json doc = nlohmann::json::parse(testing::read_all(out2));
   const Character wolf_in = io::load_character(data_path("fbx/wolf_cm_z.fbx")).take();
-  std::vector<std::string> node_names;
-  for (const auto& n : doc["nodes"]) node_names.push_back(n.value("name", ""));
-  for (const std::string& joint : wolf_in.skeleton.names)
-    EXPECT_NE(std::find(node_names.begin(), node_names.end(), joint), node_names.end()) << joint;
-  ASSERT_EQ(doc["animations"].size(), 1u);
-  EXPECT_EQ(doc["animations"][0]["name"], "Run");
-  EXPECT_FALSE(doc.contains("meshes"));
+  const Character wolf_out = io::load_character(out2).take();
+  for (const std::string& joint : wolf_in.skeleton.names) EXPECT_GE(wolf_out.skeleton.find(joint), 0) << joint;
+  ASSERT_EQ(wolf_out.clips.size(), 1u);
+  EXPECT_EQ(wolf_out.clips[0].name, "Run");
+  const io::CharacterMeshes meshes_in = io::read_meshes(wolf_in).take(), meshes_out = io::read_meshes(wolf_out).take();
+  EXPECT_EQ(meshes_out.primitives.size(), meshes_in.primitives.size());
+  EXPECT_EQ(meshes_out.primitives.size(), 4u);  // Blender's Wolf: body, eyes, ...
 
   // bake takes a folder's .fbx files.
   fs::create_directories(dir.path / "src");
