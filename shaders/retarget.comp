@@ -1,6 +1,7 @@
 // The per-frame routine of docs/method.md §6 (src/core/retarget.cpp, retarget_frame) for one (job, frame)
 // per invocation: source FK, root transfer, imitation with target FK, foot contact, chain-goal
-// scaling, planting, FABRIK with minimal-swing rotation recovery, control joints, target local T/R/S.
+// scaling, planting, IK (FABRIK, CCD or Jacobian DLS: the chain's solver) with minimal-swing
+// rotation recovery, control joints, target local T/R/S.
 //
 // Every operation mirrors the CPU reference in the same order and float32 precision: quaternion
 // extraction is glm::quat_cast's branch order, products are parenthesised as in the C++ code.
@@ -155,6 +156,102 @@ void from_matrix(mat4 m, out vec3 t, out vec4 r, out vec3 s) {
 vec3 direction_or(vec3 v, vec3 fallback) {
   const float l = length(v);
   return l > 1e-20 ? v / l : fallback;
+}
+
+// ---- IK solvers of ik.cpp past trivial_cases(): m bones, p[0..m], the goal within reach ----
+
+// solve_ccd(): each joint from the end inward turns the end onto the goal line.
+void solve_ccd(inout vec3 p[kMaxChainNodes], float lengths[kMaxChainNodes], int m, vec3 goal, float tol, int iterations) {
+  for (int it = 0; it < iterations; ++it) {
+    if (length(p[m] - goal) <= tol) break;
+    for (int k = m - 1; k >= 0; --k) {
+      if (lengths[k] <= 0.0 && k + 1 < m) continue;
+      const vec4 r = shortest_arc(p[m] - p[k], goal - p[k]);
+      for (int q = k + 1; q <= m; ++q) p[q] = p[k] + qrot(r, p[q] - p[k]);
+    }
+  }
+}
+
+// glm::determinant(mat3) and glm::inverse(mat3), term for term.
+float det3(mat3 m) {
+  precise float d = +m[0][0] * (m[1][1] * m[2][2] - m[2][1] * m[1][2]) - m[1][0] * (m[0][1] * m[2][2] - m[2][1] * m[0][2]) +
+                    m[2][0] * (m[0][1] * m[1][2] - m[1][1] * m[0][2]);
+  return d;
+}
+mat3 inverse3(mat3 m) {
+  precise float o = 1.0 / (+m[0][0] * (m[1][1] * m[2][2] - m[2][1] * m[1][2]) - m[1][0] * (m[0][1] * m[2][2] - m[2][1] * m[0][2]) +
+                           m[2][0] * (m[0][1] * m[1][2] - m[1][1] * m[0][2]));
+  precise mat3 r;
+  r[0][0] = +(m[1][1] * m[2][2] - m[2][1] * m[1][2]) * o;
+  r[1][0] = -(m[1][0] * m[2][2] - m[2][0] * m[1][2]) * o;
+  r[2][0] = +(m[1][0] * m[2][1] - m[2][0] * m[1][1]) * o;
+  r[0][1] = -(m[0][1] * m[2][2] - m[2][1] * m[0][2]) * o;
+  r[1][1] = +(m[0][0] * m[2][2] - m[2][0] * m[0][2]) * o;
+  r[2][1] = -(m[0][0] * m[2][1] - m[2][0] * m[0][1]) * o;
+  r[0][2] = +(m[0][1] * m[1][2] - m[1][1] * m[0][2]) * o;
+  r[1][2] = -(m[0][0] * m[1][2] - m[1][0] * m[0][2]) * o;
+  r[2][2] = +(m[0][0] * m[1][1] - m[1][0] * m[0][1]) * o;
+  return r;
+}
+
+// qrot() with every product rounded on its own (no fused multiply-add), as the C++ compiles it.
+vec3 qrot_exact(vec4 q, vec3 v) {
+  precise vec3 uv = cross(q.xyz, v);
+  precise vec3 uuv = cross(q.xyz, uv);
+  precise vec3 r = v + ((uv * q.w) + uuv) * 2.0;
+  return r;
+}
+
+// (sin x, cos x) to about 1e-7: Vulkan lets sin() and cos() be off by 2^-11 (absolute), which the
+// damped least squares would carry through its iterations. Reduced to [-pi/4, pi/4], then Taylor
+// series to the x^11 / x^12 terms.
+vec2 sin_cos(float x) {
+  const float k = round(x * 0.63661977);  // quadrant: x / (pi / 2)
+  const float r = (x - k * 1.5707964) + k * 4.3711388e-8;  // pi / 2 in two parts
+  const float r2 = r * r;
+  const float s = r * (1.0 + r2 * (-1.6666667e-1 + r2 * (8.3333338e-3 + r2 * (-1.9841270e-4 + r2 * (2.7557319e-6 + r2 * -2.5052108e-8)))));
+  const float c = 1.0 + r2 * (-0.5 + r2 * (4.1666668e-2 + r2 * (-1.3888889e-3 + r2 * (2.4801587e-5 + r2 * -2.7557319e-7))));
+  const int q = int(k) & 3;
+  if (q == 0) return vec2(s, c);
+  if (q == 1) return vec2(c, -s);
+  if (q == 2) return vec2(-s, -c);
+  return vec2(-c, s);
+}
+
+// solve_jacobian(): damped least squares with ball joints, dtheta = J^T (J J^T + lambda^2 I)^-1 e;
+// IkParams' default damping (0.05 of the reach: the plan carries none) and 4x the iterations.
+// Every operation is `precise` (no fused multiply-add): the iterations carry each rounding on.
+void solve_jacobian(inout vec3 p[kMaxChainNodes], int m, vec3 goal, float reach, float tol, int iterations) {
+  precise float lambda = 0.05 * reach;
+  precise float max_step = 0.25 * reach;
+  const int its = iterations * 4;
+  for (int it = 0; it < its; ++it) {
+    precise vec3 e = goal - p[m];
+    if (length(e) <= tol) break;
+    if (length(e) > max_step) e *= max_step / length(e);
+    precise mat3 jjt = mat3(0.0);
+    for (int k = 0; k < m; ++k) {
+      precise vec3 r = p[m] - p[k];
+      precise float rr = dot(r, r);
+      precise mat3 outer = outerProduct(r, r);
+      jjt += mat3(rr) - outer;
+    }
+    precise mat3 a = jjt + mat3(lambda * lambda);
+    if (abs(det3(a)) < 1e-30) break;
+    precise vec3 y = inverse3(a) * e;
+    for (int k = 0; k < m; ++k) {
+      precise vec3 w = cross(p[m] - p[k], y);
+      precise float angle = length(w);
+      if (angle < 1e-12) continue;
+      // glm::angleAxis(angle, w / angle), with sin and cos to float precision (see sin_cos).
+      const vec2 sc = sin_cos(angle * 0.5);
+      precise vec4 q = vec4((w / angle) * sc.x, sc.y);
+      for (int j = k + 1; j <= m; ++j) {
+        precise vec3 moved = p[k] + qrot_exact(q, p[j] - p[k]);
+        p[j] = moved;
+      }
+    }
+  }
 }
 
 int packed_int(int base, int k) { return plan_i[base + (k >> 2)][k & 3]; }
@@ -365,7 +462,7 @@ void main() {
     }
   }
 
-  // Chain-goal scaling and FABRIK, chains in hierarchy order (those whose solve flag is set).
+  // Chain-goal scaling and IK, chains in hierarchy order (those whose solve flag is set).
   vec3 points[kMaxChainNodes];
   float lengths[kMaxChainNodes];
   bool solved = false;
@@ -373,10 +470,10 @@ void main() {
     const ivec4 ca = plan_i[chain_i + CS_CHAIN_I_SLOTS * ci];      // first (into ik joints), count, source root, source end
     const ivec4 cb = plan_i[chain_i + CS_CHAIN_I_SLOTS * ci + 1];  // virtual-end control, iterations, anchor, solve
     if (cb.w == 0) continue;
-    solved = true;
     const vec4 planted = job2.z == CS_NO_PLANT ? vec4(0.0) : plant[plant_row + ci];
     // A contact-anchored goal is the imitated end itself: unplanted, the chain keeps its imitated pose.
     if (cb.z == CS_ANCHOR_CONTACT && planted.w <= 0.0) continue;
+    solved = true;  // as retarget_frame: a chain that keeps its imitated pose solved nothing
     const vec4 fa = plan_f[chain_f + CS_CHAIN_F_SLOTS * ci];       // length ratio, source end rest height, target end rest height, d
     const vec4 fb = plan_f[chain_f + CS_CHAIN_F_SLOTS * ci + 1];   // tolerance
     const int first = ca.x, n = ca.y;
@@ -419,7 +516,9 @@ void main() {
     }
     for (int q = 0; q + 1 < n; ++q) lengths[q] = length(points[q + 1] - points[q]);
 
-    // solve_fabrik() of ik.cpp; m bones, points[0..m].
+    // solve_ik() of ik.cpp (the chain's solver); m bones, points[0..m]. trivial_cases() first, as
+    // every CPU solver does: nothing to do, or an unreachable goal (a straight chain toward it).
+    const int solver = plan_i[chain_i + CS_CHAIN_I_SLOTS * ci + 2].x;
     const int m = n - 1;
     float reach = 0.0;
     for (int q = 0; q < m; ++q) reach += lengths[q];
@@ -429,6 +528,10 @@ void main() {
         const vec3 fallback = direction_or(points[m] - points[0], vec3(0, 1, 0));
         const vec3 dir = direction_or(goal - points[0], fallback);
         for (int q = 0; q < m; ++q) points[q + 1] = points[q] + dir * lengths[q];
+      } else if (solver == CS_SOLVER_CCD) {
+        solve_ccd(points, lengths, m, goal, fb.x * reach, iterations);
+      } else if (solver == CS_SOLVER_JACOBIAN) {
+        solve_jacobian(points, m, goal, reach, fb.x * reach, iterations);
       } else {
         const float tol = fb.x * reach;
         for (int it = 0; it < iterations; ++it) {

@@ -1,6 +1,7 @@
 // The batched Vulkan retargeter: plan tables uploaded once per plan, jobs packed into persistently
-// mapped batch buffers, one compute dispatch series per submission (shaders/retarget.comp), CPU
-// fallback for plans the shader does not cover.
+// mapped batch buffers, one compute dispatch series per submission (shaders/retarget.comp). Every
+// solver runs in the kernel; a plan the kernel cannot hold (joint or chain counts, its loop budget,
+// attachments) runs on the CPU, and add_plan says why (fallback_reason, the log).
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -25,6 +26,7 @@ namespace {
 constexpr int kMaxChainNodes = CS_MAX_CHAIN_NODES;  // the kernel's private arrays (plan_layout.h)
 constexpr int kMaxJoints = CS_MAX_JOINTS;           // per character
 constexpr long long kLoopBudget = 16384;    // loop iterations per invocation; lavapipe stops at 65535
+constexpr long long kGpuLoopBudget = 1LL << 22;  // on a GPU: well under a watchdog's seconds per dispatch
 constexpr int kBindings = 7;
 constexpr VkDeviceSize kTransformBytes = CS_TRANSFORM_SLOTS * sizeof(glm::vec4);
 
@@ -36,15 +38,6 @@ struct Push {
 };
 
 glm::vec4 q4(const glm::quat& q) { return {q.x, q.y, q.z, q.w}; }
-
-const char* solver_name(Solver s) {
-  switch (s) {
-    case Solver::kCcd: return "CCD";
-    case Solver::kJacobian: return "Jacobian DLS";
-    case Solver::kFabrik: break;
-  }
-  return "FABRIK";
-}
 
 // A buffer that keeps its contents' capacity and grows by doubling.
 struct GrowingBuffer {
@@ -100,12 +93,40 @@ struct VulkanRetargeter::Impl {
   GrowingBuffer buffers[kBindings];
   bool descriptors_dirty = true;
 
-  // Frames per workgroup: 8 on a CPU implementation of Vulkan (one 256-bit vector of lavapipe), 64
-  // on a GPU; measured by bench/throughput on lavapipe: 8 runs 1.5x the frames per second of 32, 2x of 64.
+  // Frames per workgroup, from the device's limits at pipeline creation: one subgroup on a CPU
+  // implementation of Vulkan (lavapipe reports its vector width, 8 lanes of 256 bits; measured by
+  // bench/throughput: 8 runs 1.5x the frames per second of 32, 2x of 64), two subgroups of a GPU
+  // (64: two NVIDIA warps, one AMD wave64), within maxComputeWorkGroupSize / Invocations.
   int workgroup_size = 64;
+  std::uint32_t subgroup_size = 0;  // 0: the device did not say (Vulkan 1.0)
+  // Loop iterations one invocation may run: lavapipe stops a shader's loops silently after 65535
+  // (kLoopBudget keeps a margin); a GPU has no such limit, only the driver's watchdog on long
+  // dispatches, so its budget is large.
+  long long loop_budget = kLoopBudget;
+
+  static int choose_workgroup_size(const Context& c, std::uint32_t subgroup) {
+    const VkPhysicalDeviceLimits& l = c.properties().limits;
+    const long long cap = std::min<long long>(l.maxComputeWorkGroupSize[0], l.maxComputeWorkGroupInvocations);
+    long long size = c.is_cpu_device() ? (subgroup > 0 ? subgroup : 8) : (subgroup > 0 ? 2LL * subgroup : 64);
+    size = std::clamp<long long>(size, 1, std::max<long long>(1, cap));
+    return static_cast<int>(size);
+  }
+
+  static std::uint32_t query_subgroup_size(const Context& c) {
+    if (c.properties().apiVersion < VK_API_VERSION_1_1) return 0;
+    VkPhysicalDeviceSubgroupProperties sub{};
+    sub.sType = VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_SUBGROUP_PROPERTIES;
+    VkPhysicalDeviceProperties2 p2{};
+    p2.sType = VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_PROPERTIES_2;
+    p2.pNext = &sub;
+    vkGetPhysicalDeviceProperties2(c.physical_device(), &p2);
+    return sub.subgroupSize;
+  }
 
   Impl(Context& context, RetargeterOptions o) : ctx(context), device(context.device()), options(std::move(o)) {
-    workgroup_size = ctx.is_cpu_device() ? 8 : 64;
+    subgroup_size = query_subgroup_size(ctx);
+    workgroup_size = choose_workgroup_size(ctx, subgroup_size);
+    if (!ctx.is_cpu_device()) loop_budget = kGpuLoopBudget;
     if (!options.log) options.log = [](const std::string& m) { std::fprintf(stderr, "chainshift: %s\n", m.c_str()); };
     buffers[0].prefer_device_local = buffers[1].prefer_device_local = true;
     create_pipeline();
@@ -319,9 +340,6 @@ struct VulkanRetargeter::Impl {
                    " joints; the GPU kernel holds at most " + std::to_string(kMaxJoints) + " per character";
     for (const auto& chain : plan.ik_chains) {
       if (!chain.solve) continue;
-      if (chain.solver != Solver::kFabrik && rec.reason.empty())
-        rec.reason = std::string("chain '") + chain.name + "' uses the " + solver_name(chain.solver) +
-                     " solver, which the GPU kernel does not implement (FABRIK only)";
       if (chain.count > kMaxChainNodes && rec.reason.empty())
         rec.reason = "chain '" + chain.name + "' has " + std::to_string(chain.count) + " IK nodes; the GPU kernel holds at most " +
                      std::to_string(kMaxChainNodes);
@@ -341,12 +359,17 @@ struct VulkanRetargeter::Impl {
     for (const auto& chain : plan.ik_chains) {
       if (!chain.solve) continue;
       const long long n = chain.count;
-      loops += 3 * n + std::max(0, chain.iterations) * (2 * n + 1);
+      // Per iteration: FABRIK 2n + 1; CCD n + n(n + 1)/2; Jacobian DLS 4x the iterations of 2n + n(n + 1)/2.
+      const long long it = std::max(0, chain.iterations);
+      const long long per_iteration = chain.solver == Solver::kCcd ? n + n * (n + 1) / 2
+                                      : chain.solver == Solver::kJacobian ? 4 * (2 * n + n * (n + 1) / 2)
+                                                                           : 2 * n + 1;
+      loops += 3 * n + it * per_iteration;
       for (int q = 0; q + 1 < n; ++q) loops += refresh_cost(plan.ik_joints[chain.first + q]);
     }
-    if (loops > kLoopBudget && rec.reason.empty())
+    if (loops > loop_budget && rec.reason.empty())
       rec.reason = "one frame needs about " + std::to_string(loops) + " shader loop iterations, over the GPU kernel's budget of " +
-                   std::to_string(kLoopBudget) + " (lavapipe stops loops at 65535)";
+                   std::to_string(loop_budget) + (ctx.is_cpu_device() ? " on a CPU implementation (lavapipe stops loops at 65535)" : "");
     if (!rec.reason.empty()) {
       say("plan " + std::to_string(index) + " runs on the CPU: " + rec.reason);
       plans.push_back(std::move(rec));
