@@ -41,11 +41,11 @@
 #define CS_F_TARGET_ANCESTOR 7   // four columns of target_ancestor[0]
 
 // ---- per source joint ----
-#define CS_SOURCE_I_SLOTS 1  // (parent, 0, 0, 0)
+#define CS_SOURCE_I_SLOTS 1  // (parent, FK used 0|1: in RetargetPlan::source_fk_joints, 0, 0)
 #define CS_SOURCE_F_SLOTS 2  // source_bind_inverse (x, y, z, w); (source_rest_translation, 0)
 
 // ---- per target joint ----
-// i: (parent, driver, chord_to, preorder); (preorder end, subtree last, world late, 0)
+// i: (parent, driver, chord_to, preorder); (preorder end, subtree last, world late, world used)
 #define CS_TARGET_I_SLOTS 2
 // f: (rest translation, 0); rest rotation; (rest scale, 0); (chord_rest, 0); post
 #define CS_TARGET_F_SLOTS 5

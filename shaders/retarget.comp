@@ -30,7 +30,10 @@ layout(std430, set = 0, binding = 2) readonly buffer Jobs { ivec4 jobs[]; };
 layout(std430, set = 0, binding = 3) readonly buffer SourceLocal { vec4 source_local[]; };
 layout(std430, set = 0, binding = 4) readonly buffer SourceAncestor { mat4 source_ancestor[]; };
 // Target local T, R, S per joint per frame: three vec4 each.
-layout(std430, set = 0, binding = 5) writeonly buffer TargetLocal { vec4 out_local[]; };
+// Written as each joint's local transform is found and read back by the steps that follow (IK,
+// controls, foot contact): private arrays are scratch memory on lavapipe, read and written lane by
+// lane like this buffer, so a private copy only added a second round trip (measured: README).
+layout(std430, set = 0, binding = 5) buffer TargetLocal { vec4 out_local[]; };
 // Planting: per job frame and packed IK chain, (landing point, weight) (plan_layout.h).
 layout(std430, set = 0, binding = 6) readonly buffer Plant { vec4 plant[]; };
 
@@ -264,10 +267,9 @@ mat4x3 sw3[kMaxJoints];  // source world
 mat4x3 tw3[kMaxJoints];  // target world
 mat4 sw_get(int j) { return mat4(sw3[j]); }
 mat4 tw_get(int j) { return mat4(tw3[j]); }
-// Target local T, R, S, written to out_local once at the end.
-vec3 lt[kMaxJoints];
-vec4 lr[kMaxJoints];
-vec3 ls[kMaxJoints];
+// out_local index of this frame's joint 0. Lanes past the job's last frame evaluate its last frame
+// and write the same values to the same place.
+int g_out;
 int g_target_i;  // plan_i index of target joint 0 (CS_TARGET_I_SLOTS ivec4 per joint)
 mat4 g_target_ancestor;
 
@@ -278,7 +280,10 @@ mat4 parent_world(int j) {
   return p >= 0 ? tw_get(p) : g_target_ancestor;
 }
 
-mat4 out_matrix(int j) { return trs_matrix(lt[j], lr[j], ls[j]); }
+mat4 out_matrix(int j) {
+  const int o = g_out + CS_TRANSFORM_SLOTS * j;
+  return trs_matrix(out_local[o].xyz, out_local[o + 1], out_local[o + 2].xyz);
+}
 
 // refresh_below(): every descendant of `from` (preorder interval) that the rest of the frame reads
 // (the late flag: RetargetPlan::target_world_late), parents first.
@@ -294,9 +299,10 @@ void refresh_below(int from) {
 }
 
 void write_out(int j, vec3 t, vec4 r, vec3 s) {
-  lt[j] = t;
-  lr[j] = r;
-  ls[j] = s;
+  const int o = g_out + CS_TRANSFORM_SLOTS * j;
+  out_local[o] = vec4(t, 0.0);
+  out_local[o + 1] = r;
+  out_local[o + 2] = vec4(s, 0.0);
 }
 
 void follow_controls(int control_i, int control_f, int control_count) {
@@ -321,7 +327,8 @@ void follow_controls(int control_i, int control_f, int control_count) {
 // The pelvis moves by `shift` (world); everything below it moves without turning.
 void move_pelvis(int target_pelvis, vec3 shift) {
   const mat4 pw = parent_world(target_pelvis);
-  lt[target_pelvis] += (inverse(pw) * vec4(shift, 0.0)).xyz;
+  const int o = g_out + CS_TRANSFORM_SLOTS * target_pelvis;
+  out_local[o] = vec4(out_local[o].xyz + (inverse(pw) * vec4(shift, 0.0)).xyz, 0.0);
   tw3[target_pelvis] = mat4x3(affine_mul(pw, out_matrix(target_pelvis)));
   refresh_below(target_pelvis);
 }
@@ -351,10 +358,9 @@ void main() {
   }
   const ivec4 job = jobs[CS_JOB_SLOTS * lo];
   const ivec4 job2 = jobs[CS_JOB_SLOTS * lo + 1];
-  // Lanes past the job's last frame evaluate its last frame and write nothing, so every lane runs
-  // the same loops.
+  // Lanes past the job's last frame evaluate its last frame (every lane runs the same loops) and
+  // write the same values as the lane that owns it.
   const int own_frame = (group - job.w) * int(gl_WorkGroupSize.x) + int(gl_LocalInvocationID.x);
-  const bool writes = own_frame < job2.x;
   const int frame = min(own_frame, job2.x - 1);
 
   // Plan header (shaders/plan_layout.h).
@@ -394,11 +400,16 @@ void main() {
   const float horizontal_scale = f5.w, vertical_scale = f6.w;
 
   const int src = job.y * CS_TRANSFORM_SLOTS + frame * ns * CS_TRANSFORM_SLOTS;
+  g_out = job.z * CS_TRANSFORM_SLOTS + frame * nt * CS_TRANSFORM_SLOTS;
 
   // Source FK.
   const mat4 source_anc = source_ancestor[job2.y + frame];
+  // Only the joints a frame reads (RetargetPlan::source_fk_joints: drivers, chords, feet, IK ends
+  // and their ancestors), as the CPU reference.
   for (int j = 0; j < ns; ++j) {
-    const int p = plan_i[source_i + CS_SOURCE_I_SLOTS * j].x;
+    const ivec4 si = plan_i[source_i + CS_SOURCE_I_SLOTS * j];
+    if (si.y == 0) continue;
+    const int p = si.x;
     const int o = src + CS_TRANSFORM_SLOTS * j;
     const mat4 local = trs_matrix(source_local[o].xyz, source_local[o + 1], source_local[o + 2].xyz);
     sw3[j] = mat4x3(affine_mul(p >= 0 ? sw_get(p) : source_anc, local));
@@ -411,8 +422,11 @@ void main() {
     vec4 r = plan_f[tf + 1];
     const vec3 s = plan_f[tf + 2].xyz;
     const ivec4 ti = plan_i[g_target_i + CS_TARGET_I_SLOTS * j];  // parent, driver, chord_to, preorder
-    const mat4 pw = ti.x >= 0 ? tw_get(ti.x) : g_target_ancestor;
     const int d = ti.y;
+    const bool world_used = plan_i[g_target_i + CS_TARGET_I_SLOTS * j + 1].w != 0;
+    // The parent's world only where it is read: an undriven leaf keeps its rest pose.
+    mat4 pw = g_target_ancestor;
+    if (ti.x >= 0 && (d >= 0 || j == target_pelvis || world_used)) pw = tw_get(ti.x);
     if (d >= 0) {
       const mat4 swd = sw_get(d);
       const vec4 sf = plan_f[source_f + CS_SOURCE_F_SLOTS * d];  // bind inverse
@@ -442,7 +456,9 @@ void main() {
       t = (inverse(pw) * vec4(p, 1.0)).xyz;
     }
     write_out(j, t, r, s);
-    tw3[j] = mat4x3(affine_mul(pw, trs_matrix(t, r, s)));
+    // A world transform that nothing reads (RetargetPlan::target_world_used: a leaf that drives
+    // nothing, no foot, IK node or control) is not stored: scratch memory is the kernel's cost.
+    if (world_used) tw3[j] = mat4x3(affine_mul(pw, trs_matrix(t, r, s)));
   }
 
   // Foot contact: controls first (the robot's feet are controls), then the pelvis moves vertically.
@@ -562,7 +578,7 @@ void main() {
       if (length(current) < 1e-12 || length(wanted) < 1e-12) continue;
       const vec4 swing = shortest_arc(current, wanted);
       const mat4 pw = parent_world(j);
-      lr[j] = qnormalize(qmul(qmul(qinv(rot_of(pw)), swing), rot_of(tj)));
+      out_local[g_out + CS_TRANSFORM_SLOTS * j + 1] = qnormalize(qmul(qmul(qinv(rot_of(pw)), swing), rot_of(tj)));
       tw3[j] = mat4x3(affine_mul(pw, out_matrix(j)));
       refresh_below(j);
     }
@@ -577,11 +593,4 @@ void main() {
   // Control joints follow their limbs rigidly.
   follow_controls(control_i, control_f, control_count);
 
-  if (!writes) return;
-  const int o = job.z * CS_TRANSFORM_SLOTS + frame * nt * CS_TRANSFORM_SLOTS;
-  for (int j = 0; j < nt; ++j) {
-    out_local[o + CS_TRANSFORM_SLOTS * j] = vec4(lt[j], 0.0);
-    out_local[o + CS_TRANSFORM_SLOTS * j + 1] = lr[j];
-    out_local[o + CS_TRANSFORM_SLOTS * j + 2] = vec4(ls[j], 0.0);
-  }
 }

@@ -70,7 +70,9 @@ int pack_plan(const RetargetPlan& plan, PlanTables& t) {
   for (int c = 0; c < 4; ++c) t.f[fh + CS_F_TARGET_ANCESTOR + c] = plan.target_ancestor[0][c];
 
   const int source_i = size(t.i);
-  for (int j = 0; j < ns; ++j) t.i.push_back(glm::ivec4(plan.source_parents[j], 0, 0, 0));
+  std::vector<int> fk_used(ns, 0);
+  for (int j : plan.source_fk_joints) fk_used[j] = 1;
+  for (int j = 0; j < ns; ++j) t.i.push_back(glm::ivec4(plan.source_parents[j], fk_used[j], 0, 0));
   const int source_f = size(t.f);
   for (int j = 0; j < ns; ++j) {
     t.f.push_back(q4(plan.source_bind_inverse[j]));
@@ -79,7 +81,8 @@ int pack_plan(const RetargetPlan& plan, PlanTables& t) {
   const int target_i = size(t.i);
   for (int j = 0; j < nt; ++j) {
     t.i.push_back(glm::ivec4(plan.target_parents[j], plan.driver[j], plan.chord_to[j], plan.target_preorder[j]));
-    t.i.push_back(glm::ivec4(plan.target_preorder_end[j], plan.target_subtree_last[j], plan.target_world_late[j], 0));
+    t.i.push_back(glm::ivec4(plan.target_preorder_end[j], plan.target_subtree_last[j], plan.target_world_late[j],
+                             plan.target_world_used[j]));
   }
   const int target_f = size(t.f);
   for (int j = 0; j < nt; ++j) {
@@ -164,6 +167,7 @@ RetargetPlan unpack_plan(const PlanTables& t, int header) {
 
   for (int j = 0; j < ns; ++j) {
     p.source_parents.push_back(t.i[source_i + CS_SOURCE_I_SLOTS * j].x);
+    if (t.i[source_i + CS_SOURCE_I_SLOTS * j].y != 0) p.source_fk_joints.push_back(j);
     p.source_bind_inverse.push_back(quat(t.f[source_f + CS_SOURCE_F_SLOTS * j]));
     p.source_rest_translation.push_back(glm::vec3(t.f[source_f + CS_SOURCE_F_SLOTS * j + 1]));
   }
@@ -172,6 +176,7 @@ RetargetPlan unpack_plan(const PlanTables& t, int header) {
     p.target_parents.push_back(a.x), p.driver.push_back(a.y), p.chord_to.push_back(a.z), p.target_preorder.push_back(a.w);
     p.target_preorder_end.push_back(b.x), p.target_subtree_last.push_back(b.y);
     p.target_world_late.push_back(static_cast<std::uint8_t>(b.z));
+    p.target_world_used.push_back(static_cast<std::uint8_t>(b.w));
     const int f = target_f + CS_TARGET_F_SLOTS * j;
     p.target_rest_local.push_back({glm::vec3(t.f[f]), quat(t.f[f + 1]), glm::vec3(t.f[f + 2])});
     p.chord_rest.push_back(glm::vec3(t.f[f + 3]));

@@ -52,6 +52,8 @@ void expect_packed_fields_equal(const RetargetPlan& p, const RetargetPlan& u) {
   EXPECT_EQ(u.target_preorder_end, p.target_preorder_end);
   EXPECT_EQ(u.target_subtree_last, p.target_subtree_last);
   EXPECT_EQ(u.target_world_late, p.target_world_late);
+  EXPECT_EQ(u.target_world_used, p.target_world_used);
+  EXPECT_EQ(u.source_fk_joints, p.source_fk_joints);
   ASSERT_EQ(u.target_rest_local.size(), p.target_rest_local.size());
   for (size_t j = 0; j < p.target_rest_local.size(); ++j) {
     EXPECT_EQ(u.target_rest_local[j].translation, p.target_rest_local[j].translation) << j;
