@@ -1,13 +1,15 @@
 // Throughput of the retargeting paths against ceilings measured in the same run (issue 6).
 //
-//   throughput [DATA_DIR] [--json] [--min-time SECONDS] [--threads N]
+//   throughput [DATA_DIR] [--json] [--min-time SECONDS] [--threads N] [--device NAME]
 //
+// --device: only Vulkan devices whose name contains NAME ("llvmpipe"); by default the best one
+// (a discrete GPU before an integrated one before a CPU implementation).
 // DATA_DIR defaults to the repository's tests/data. Workloads, on the bundled data:
 //   1-3. cmu_01_01.bvh (2752 frames) onto rigify_human.glb (67 joints) and onto CesiumMan.gltf (19
 //        joints): imitation only (IK off), FABRIK / CCD / Jacobian DLS on the four limbs (arms and
 //        legs; other chains off), each through retarget_clip with 1 thread and with all threads.
-//   1-2 on the GPU backend too (one job of the whole clip, and 100 jobs that split it, in one run());
-//        CCD and Jacobian chains run on the CPU there, and the line says so.
+//   1-3 on the GPU backend too (one job of the whole clip, and 100 jobs that split it, in one run());
+//        a plan that runs on the CPU there says so on its line.
 //   3b.  planting's cost, cmu_01_01.bvh onto rigify_human.glb and CesiumMan.gltf with the default
 //        settings (IK auto: the legs, contact anchors): imitation only (IK off), the defaults without
 //        contacts, with the clip's contacts (planting: landing points, then FABRIK on the planted
@@ -30,6 +32,7 @@
 #include <cstdio>
 #include <cstring>
 #include <functional>
+#include <map>
 #include <memory>
 #include <optional>
 #include <string>
@@ -63,6 +66,7 @@ struct Options {
   bool json = false;
   double min_time = 1.0;  // seconds per measured figure
   int threads = 0;        // 0 = all cores
+  std::string device;     // only Vulkan devices whose name contains this (default: the best one)
 };
 
 double seconds_since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
@@ -159,8 +163,10 @@ struct GpuBench {
   std::optional<gpu::Context> context;
   std::unique_ptr<gpu::VulkanRetargeter> retargeter;
   std::string device, error;
-  GpuBench() {
-    auto c = gpu::Context::create();
+  explicit GpuBench(const std::string& name) {
+    gpu::ContextOptions co;
+    co.device_name_contains = name;
+    auto c = gpu::Context::create(co);
     if (!c) {
       error = c.error().what();
       return;
@@ -201,8 +207,9 @@ GpuTiming time_gpu(GpuBench& g, const RetargetPlan& plan, const DenseClip& dense
 #endif
 
 // Planting's cost (workload 3b); prints its lines and returns its JSON.
+// `ceiling1`, `ceiling_all`: the same-bytes copy's character-frames/s, 1 thread and all threads.
 nlohmann::json planting_cost(const Options& o, int all, const Loaded& source, const Clip& clip, const DenseClip& dense,
-                             const Loaded& target, const char* target_file
+                             const Loaded& target, const char* target_file, double ceiling1, double ceiling_all
 #if CHAINSHIFT_HAVE_GPU
                              ,
                              GpuBench& g
@@ -252,16 +259,21 @@ nlohmann::json planting_cost(const Options& o, int all, const Loaded& source, co
   j["contacts"] = contacts.size();
   j["planted_frames"] = planted_frames;
   const int counts[2] = {1, all};
+  const double ceilings[2] = {ceiling1, ceiling_all};
   double base[2] = {0.0, 0.0};
+  std::map<std::string, double> cpu1;  // per row: the 1-thread CPU figure
   for (const Row& r : rows) {
     nlohmann::json row;
     for (int k = 0; k < 2; ++k) {
       const double rate = dense.frames / time_median([&] { r.cpu(counts[k]); }, o.min_time);
       if (base[k] == 0.0) base[k] = rate;
+      if (k == 0) cpu1[r.name] = rate;
       if (!o.json)
-        std::printf("  CPU %d thread%s %-26s %9scf/s  %.2f of imitation only\n", counts[k], counts[k] == 1 ? " " : "s", r.name,
-                    fmt_rate(rate).c_str(), rate / base[k]);
-      row[k == 0 ? "cpu_1" : "cpu_all"] = {{"cfps", rate}, {"of_imitation", rate / base[k]}};
+        std::printf("  CPU %d thread%s %-26s %9scf/s  %.2f of imitation only, %5.1f%% of copy, %.2fx 1-thread CPU\n", counts[k],
+                    counts[k] == 1 ? " " : "s", r.name, fmt_rate(rate).c_str(), rate / base[k], 100.0 * rate / ceilings[k],
+                    rate / cpu1[r.name]);
+      row[k == 0 ? "cpu_1" : "cpu_all"] = {
+          {"cfps", rate}, {"of_imitation", rate / base[k]}, {"of_copy", rate / ceilings[k]}, {"vs_cpu_1", rate / cpu1[r.name]}};
     }
     j["rows"][r.name] = row;
   }
@@ -284,9 +296,10 @@ nlohmann::json planting_cost(const Options& o, int all, const Loaded& source, co
       if (gbase == 0.0) gbase = rate;
       const gpu::RunStats& st = g.retargeter->last_run();
       if (!o.json)
-        std::printf("  GPU 1 job   %-26s %9scf/s  %.2f of imitation only (upload %.1f ms, device %.1f ms)\n", r.name,
-                    fmt_rate(rate).c_str(), rate / gbase, st.upload_ms, st.gpu_ms);
-      j["rows"][r.name]["gpu_1_job"] = {{"cfps", rate}, {"of_imitation", rate / gbase}, {"upload_ms", st.upload_ms}, {"device_ms", st.gpu_ms}};
+        std::printf("  GPU 1 job   %-26s %9scf/s  %.2f of imitation only, %5.1f%% of copy, %.2fx 1-thread CPU (upload %.1f ms, device %.1f ms)\n",
+                    r.name, fmt_rate(rate).c_str(), rate / gbase, 100.0 * rate / ceiling_all, rate / cpu1[r.name], st.upload_ms, st.gpu_ms);
+      j["rows"][r.name]["gpu_1_job"] = {{"cfps", rate},          {"of_imitation", rate / gbase},    {"of_copy_all", rate / ceiling_all},
+                                        {"vs_cpu_1", rate / cpu1[r.name]}, {"upload_ms", st.upload_ms}, {"device_ms", st.gpu_ms}};
     }
   }
 #endif
@@ -328,8 +341,9 @@ int main(int argc, char** argv) {
     if (a == "--json") o.json = true;
     else if (a == "--min-time" && i + 1 < argc) o.min_time = std::stod(argv[++i]);
     else if (a == "--threads" && i + 1 < argc) o.threads = std::stoi(argv[++i]);
+    else if (a == "--device" && i + 1 < argc) o.device = argv[++i];
     else if (a == "-h" || a == "--help") {
-      std::printf("usage: throughput [DATA_DIR] [--json] [--min-time SECONDS] [--threads N]\n");
+      std::printf("usage: throughput [DATA_DIR] [--json] [--min-time SECONDS] [--threads N] [--device NAME]\n");
       return 0;
     } else if (i == 1 && a.rfind("--", 0) != 0) o.data_dir = a;
     else {
@@ -344,7 +358,7 @@ int main(int argc, char** argv) {
 
   try {
 #if CHAINSHIFT_HAVE_GPU
-    GpuBench g;
+    GpuBench g(o.device);
     report["gpu_device"] = g.context ? nlohmann::json(g.device) : nlohmann::json(nullptr);
     if (!g.context) report["gpu_error"] = g.error;
 #endif
@@ -363,6 +377,7 @@ int main(int argc, char** argv) {
                   "'of copy' = fraction of a same-bytes STREAM copy ceiling with the same threads\n\n",
                   all, o.min_time);
     nlohmann::json cpu = nlohmann::json::array();
+    std::map<std::string, std::pair<double, double>> ceilings;  // per target: copy ceiling cf/s, 1 thread and all
     for (const char* target_file : {"rigify_human.glb", "cesiumman/CesiumMan.gltf"}) {
       const auto target = load(o.data_dir + "/" + target_file);
       const ChainMapping mapping = match_chains(source->rig, target->rig);
@@ -374,6 +389,7 @@ int main(int argc, char** argv) {
       const CopyCeiling copy1(frame_bytes * dense.frames, 1, o.min_time);
       const CopyCeiling copy_all(frame_bytes * dense.frames, all, o.min_time);
       const double ceiling1 = dense.frames / copy1.seconds, ceiling_all = dense.frames / copy_all.seconds;
+      ceilings[target_file] = {ceiling1, ceiling_all};
       if (!o.json)
         std::printf("%s -> %s (%d -> %d joints, %d frames, %zu B/frame): copy ceiling %s cf/s (%.1f GB/s) 1 thread, %s cf/s (%.1f GB/s) %d threads\n",
                     "cmu_01_01.bvh", target_file, sj, tj, dense.frames, frame_bytes, fmt_rate(ceiling1).c_str(), copy1.gb_per_s(),
@@ -460,7 +476,8 @@ int main(int argc, char** argv) {
     nlohmann::json planting = nlohmann::json::array();
     for (const char* target_file : {"rigify_human.glb", "cesiumman/CesiumMan.gltf"}) {
       const auto target = load(o.data_dir + "/" + target_file);
-      planting.push_back(planting_cost(o, all, *source, clip, dense, *target, target_file
+      planting.push_back(planting_cost(o, all, *source, clip, dense, *target, target_file, ceilings[target_file].first,
+                                       ceilings[target_file].second
 #if CHAINSHIFT_HAVE_GPU
                                        ,
                                        g
