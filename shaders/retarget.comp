@@ -30,10 +30,7 @@ layout(std430, set = 0, binding = 2) readonly buffer Jobs { ivec4 jobs[]; };
 layout(std430, set = 0, binding = 3) readonly buffer SourceLocal { vec4 source_local[]; };
 layout(std430, set = 0, binding = 4) readonly buffer SourceAncestor { mat4 source_ancestor[]; };
 // Target local T, R, S per joint per frame: three vec4 each.
-// Written as each joint's local transform is found and read back by the steps that follow (IK,
-// controls, foot contact): private arrays are scratch memory on lavapipe, read and written lane by
-// lane like this buffer, so a private copy only added a second round trip (measured: README).
-layout(std430, set = 0, binding = 5) buffer TargetLocal { vec4 out_local[]; };
+layout(std430, set = 0, binding = 5) writeonly buffer TargetLocal { vec4 out_local[]; };
 // Planting: per job frame and packed IK chain, (landing point, weight) (plan_layout.h).
 layout(std430, set = 0, binding = 6) readonly buffer Plant { vec4 plant[]; };
 
@@ -267,9 +264,10 @@ mat4x3 sw3[kMaxJoints];  // source world
 mat4x3 tw3[kMaxJoints];  // target world
 mat4 sw_get(int j) { return mat4(sw3[j]); }
 mat4 tw_get(int j) { return mat4(tw3[j]); }
-// out_local index of this frame's joint 0. Lanes past the job's last frame evaluate its last frame
-// and write the same values to the same place.
-int g_out;
+// Target local T, R, S, written to out_local once at the end.
+vec3 lt[kMaxJoints];
+vec4 lr[kMaxJoints];
+vec3 ls[kMaxJoints];
 int g_target_i;  // plan_i index of target joint 0 (CS_TARGET_I_SLOTS ivec4 per joint)
 mat4 g_target_ancestor;
 
@@ -280,10 +278,7 @@ mat4 parent_world(int j) {
   return p >= 0 ? tw_get(p) : g_target_ancestor;
 }
 
-mat4 out_matrix(int j) {
-  const int o = g_out + CS_TRANSFORM_SLOTS * j;
-  return trs_matrix(out_local[o].xyz, out_local[o + 1], out_local[o + 2].xyz);
-}
+mat4 out_matrix(int j) { return trs_matrix(lt[j], lr[j], ls[j]); }
 
 // refresh_below(): every descendant of `from` (preorder interval) that the rest of the frame reads
 // (the late flag: RetargetPlan::target_world_late), parents first.
@@ -299,10 +294,9 @@ void refresh_below(int from) {
 }
 
 void write_out(int j, vec3 t, vec4 r, vec3 s) {
-  const int o = g_out + CS_TRANSFORM_SLOTS * j;
-  out_local[o] = vec4(t, 0.0);
-  out_local[o + 1] = r;
-  out_local[o + 2] = vec4(s, 0.0);
+  lt[j] = t;
+  lr[j] = r;
+  ls[j] = s;
 }
 
 void follow_controls(int control_i, int control_f, int control_count) {
@@ -327,8 +321,7 @@ void follow_controls(int control_i, int control_f, int control_count) {
 // The pelvis moves by `shift` (world); everything below it moves without turning.
 void move_pelvis(int target_pelvis, vec3 shift) {
   const mat4 pw = parent_world(target_pelvis);
-  const int o = g_out + CS_TRANSFORM_SLOTS * target_pelvis;
-  out_local[o] = vec4(out_local[o].xyz + (inverse(pw) * vec4(shift, 0.0)).xyz, 0.0);
+  lt[target_pelvis] += (inverse(pw) * vec4(shift, 0.0)).xyz;
   tw3[target_pelvis] = mat4x3(affine_mul(pw, out_matrix(target_pelvis)));
   refresh_below(target_pelvis);
 }
@@ -358,9 +351,10 @@ void main() {
   }
   const ivec4 job = jobs[CS_JOB_SLOTS * lo];
   const ivec4 job2 = jobs[CS_JOB_SLOTS * lo + 1];
-  // Lanes past the job's last frame evaluate its last frame (every lane runs the same loops) and
-  // write the same values as the lane that owns it.
+  // Lanes past the job's last frame evaluate its last frame and write nothing, so every lane runs
+  // the same loops.
   const int own_frame = (group - job.w) * int(gl_WorkGroupSize.x) + int(gl_LocalInvocationID.x);
+  const bool writes = own_frame < job2.x;
   const int frame = min(own_frame, job2.x - 1);
 
   // Plan header (shaders/plan_layout.h).
@@ -400,7 +394,6 @@ void main() {
   const float horizontal_scale = f5.w, vertical_scale = f6.w;
 
   const int src = job.y * CS_TRANSFORM_SLOTS + frame * ns * CS_TRANSFORM_SLOTS;
-  g_out = job.z * CS_TRANSFORM_SLOTS + frame * nt * CS_TRANSFORM_SLOTS;
 
   // Source FK.
   const mat4 source_anc = source_ancestor[job2.y + frame];
@@ -457,7 +450,7 @@ void main() {
     }
     write_out(j, t, r, s);
     // A world transform that nothing reads (RetargetPlan::target_world_used: a leaf that drives
-    // nothing, no foot, IK node or control) is not stored: scratch memory is the kernel's cost.
+    // nothing, no foot, IK node or control) is not stored.
     if (world_used) tw3[j] = mat4x3(affine_mul(pw, trs_matrix(t, r, s)));
   }
 
@@ -578,7 +571,7 @@ void main() {
       if (length(current) < 1e-12 || length(wanted) < 1e-12) continue;
       const vec4 swing = shortest_arc(current, wanted);
       const mat4 pw = parent_world(j);
-      out_local[g_out + CS_TRANSFORM_SLOTS * j + 1] = qnormalize(qmul(qmul(qinv(rot_of(pw)), swing), rot_of(tj)));
+      lr[j] = qnormalize(qmul(qmul(qinv(rot_of(pw)), swing), rot_of(tj)));
       tw3[j] = mat4x3(affine_mul(pw, out_matrix(j)));
       refresh_below(j);
     }
@@ -593,4 +586,11 @@ void main() {
   // Control joints follow their limbs rigidly.
   follow_controls(control_i, control_f, control_count);
 
+  if (!writes) return;
+  const int o = job.z * CS_TRANSFORM_SLOTS + frame * nt * CS_TRANSFORM_SLOTS;
+  for (int j = 0; j < nt; ++j) {
+    out_local[o + CS_TRANSFORM_SLOTS * j] = vec4(lt[j], 0.0);
+    out_local[o + CS_TRANSFORM_SLOTS * j + 1] = lr[j];
+    out_local[o + CS_TRANSFORM_SLOTS * j + 2] = vec4(ls[j], 0.0);
+  }
 }
