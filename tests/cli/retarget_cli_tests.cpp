@@ -575,15 +575,23 @@ TEST(CliDevice, GpuAndCpuWriteTheSameMotion) {
   }
 }
 
-TEST(CliDevice, GpuFallsBackToTheCpuForCcdAndSaysSo) {
+// Every solver runs in the GPU kernel (issue 13): CCD says nothing of the CPU. A plan over the
+// kernel's loop budget (on a CPU implementation of Vulkan only: DLS with 2000 iterations) runs on
+// the CPU, and the command says so.
+TEST(CliDevice, GpuRunsCcdAndSaysWhenAPlanFallsBackToTheCpu) {
   TempDir dir;
   if (!gpu_available(dir.file("probe.glb"))) GTEST_SKIP() << "no Vulkan device (CI=true makes this a failure)";
-  const std::string settings = dir.file("ccd.json");
-  write_all(settings, R"({"defaults":{"ik":"auto","solver":"ccd"}})");
-  const RunResult r = run_chainshift({"retarget", kCmu, kCesiumMan, "-o", dir.file("out.glb"), "--device", "gpu", "--settings", settings});
-  ASSERT_TRUE(r.succeeded()) << r.describe();
-  EXPECT_NE(r.out.find("run on the CPU instead of the GPU"), std::string::npos) << r.out;
-  EXPECT_NE(r.out.find("CCD"), std::string::npos) << r.out;
+  const std::string ccd = dir.file("ccd.json"), dls = dir.file("dls.json");
+  write_all(ccd, R"({"defaults":{"ik":"auto","solver":"ccd"}})");
+  write_all(dls, R"({"defaults":{"ik":"on","solver":"jacobian","iterations":2000}})");
+  const RunResult a = run_chainshift({"retarget", kCmu, kCesiumMan, "-o", dir.file("a.glb"), "--device", "gpu", "--settings", ccd});
+  ASSERT_TRUE(a.succeeded()) << a.describe();
+  EXPECT_EQ(a.out.find("run on the CPU instead of the GPU"), std::string::npos) << a.out;
+  const RunResult b = run_chainshift({"retarget", kCmu, kCesiumMan, "-o", dir.file("b.glb"), "--device", "gpu", "--settings", dls});
+  ASSERT_TRUE(b.succeeded()) << b.describe();
+  if (b.out.find("a CPU implementation") == std::string::npos) return;  // a GPU: no loop budget to exceed
+  EXPECT_NE(b.out.find("run on the CPU instead of the GPU"), std::string::npos) << b.out;
+  EXPECT_NE(b.out.find("loop iterations"), std::string::npos) << b.out;
 }
 
 TEST(CliDevice, BakeOnTheGpuGivesEveryJob) {
