@@ -260,7 +260,9 @@ bool plants(const RetargetPlan& plan, const std::vector<FootContact>& contacts);
 // plant_row(plan) entries per frame f. For IK chain c (plan.ik_chains order), entry
 // [f * plant_row(plan) + c] is (landing point, w): the point in the target's world where the chain's
 // end stays during a contact of its source end, and the weight in [0, 1] by which its goal moves
-// there horizontally (0: not planted this frame; chains without `plant` are 0 throughout). The
+// there horizontally (1 from the contact's first frame to its last, rising over the chain's
+// blend_frames before it and falling over those after; 0: not planted this frame; chains without
+// `plant` are 0 throughout). The
 // row's last entry, [f * plant_row(plan) + ik_chains.size()], is (shift, 0): the horizontal move of
 // the pelvis, in the target's world, before IK (root_rules.follow_plants; 0 without it). Contacts
 // outside the clip's frames, and those whose source foot slides further than 0.1 of the source's

@@ -822,10 +822,10 @@ constexpr float kFollowHalfLife = 0.25f;
 }  // namespace
 
 // A contact of a planting chain's source end lands where the unplanted evaluation puts the chain's
-// end at the contact's first frame, moved by the body's shift then; the weight rises over
-// blend_frames frames after it and falls over those before its last frame. The body's shift (row
-// entry nc): the planted ends' weighted mean distance to their landing points, carried over frames
-// with fewer planted feet and fading while none is planted.
+// end at the contact's first frame, moved by the body's shift then; the weight is 1 from its first
+// frame to its last, rising over the blend_frames frames before and falling over those after. The
+// body's shift (row entry nc): the planted ends' weighted mean distance to their landing points,
+// carried over frames with fewer planted feet and fading while none is planted.
 std::vector<glm::vec4> plant_targets(const RetargetPlan& plan, const DenseClip& source, const std::vector<FootContact>& contacts) {
   const size_t nc = plan.ik_chains.size(), row = plant_row(plan);
   const int frames = source.frames;
@@ -834,7 +834,7 @@ std::vector<glm::vec4> plant_targets(const RetargetPlan& plan, const DenseClip& 
     size_t chain;
     const FootContact* contact;
     int end;
-    glm::vec3 landed;
+    glm::vec3 landed, last_distance;
   };
   std::vector<Planted> planted;
   std::vector<std::uint8_t> needed(static_cast<size_t>(frames), 0);
@@ -847,7 +847,7 @@ std::vector<glm::vec4> plant_targets(const RetargetPlan& plan, const DenseClip& 
       // A foot that slides through its contact on the source (an in-place clip's stance foot,
       // carried back under a still root) has nowhere to stay: it is not planted.
       if (c.slide > kPlantMaxSlide) continue;
-      planted.push_back({ci, &c, end, glm::vec3(0.0f)});
+      planted.push_back({ci, &c, end, glm::vec3(0.0f), glm::vec3(0.0f)});
       std::fill(needed.begin() + c.first, needed.begin() + c.last + 1, std::uint8_t{1});
     }
   }
@@ -925,7 +925,10 @@ std::vector<glm::vec4> plant_targets(const RetargetPlan& plan, const DenseClip& 
     }
   }
   // The body's shift, carried from frame to frame: a new contact lands where the shifted body puts
-  // its foot, so the shift never jumps.
+  // its foot, so the shift never jumps. A planted foot counts fully from its first frame to its last;
+  // after that it fades out over blend_frames frames with the distance it had on its last frame, so
+  // the shift moves on smoothly to the feet still planted (or is carried) without following the foot
+  // as it lifts.
   const bool follow = plan.root_rules.follow_plants;
   glm::vec3 shift(0.0f);
   for (int f = 0; f < frames; ++f) {
@@ -933,15 +936,16 @@ std::vector<glm::vec4> plant_targets(const RetargetPlan& plan, const DenseClip& 
     float weight = 0.0f;
     for (Planted& pl : planted) {
       const FootContact& c = *pl.contact;
-      if (f < c.first || f > c.last) continue;
-      const glm::vec3 end = ends[static_cast<size_t>(f) * nc + pl.chain];
-      if (f == c.first) pl.landed = end + shift;
-      const float ramp = static_cast<float>(plan.ik_chains[pl.chain].blend_frames + 1);
-      const float w = std::min({1.0f, static_cast<float>(f - c.first + 1) / ramp, static_cast<float>(c.last - f + 1) / ramp});
-      table[static_cast<size_t>(f) * row + pl.chain] = glm::vec4(pl.landed, w);
-      glm::vec3 d = pl.landed - end;
-      d -= plan.target_up * glm::dot(d, plan.target_up);
-      sum += d * w;
+      const int blend = plan.ik_chains[pl.chain].blend_frames;
+      if (f < c.first || f > c.last + blend) continue;
+      if (f <= c.last) {
+        const glm::vec3 end = ends[static_cast<size_t>(f) * nc + pl.chain];
+        if (f == c.first) pl.landed = end + shift;
+        pl.last_distance = pl.landed - end;
+        pl.last_distance -= plan.target_up * glm::dot(pl.last_distance, plan.target_up);
+      }
+      const float w = f <= c.last ? 1.0f : static_cast<float>(c.last + blend + 1 - f) / static_cast<float>(blend + 1);
+      sum += pl.last_distance * w;
       weight += w;
     }
     if (!follow) continue;
@@ -952,6 +956,28 @@ std::vector<glm::vec4> plant_targets(const RetargetPlan& plan, const DenseClip& 
     shift = weight >= 1.0f ? sum / weight : sum + (1.0f - weight) * fade * shift;
     table[static_cast<size_t>(f) * row + nc] = glm::vec4(shift, 0.0f);
   }
+  // The foot itself is held at full weight over the whole contact (the frames the source's foot is
+  // down), blending in over blend_frames before the first frame and out over those after the last:
+  // a foot that still moved during its first and last contact frames slid where the source's stood.
+  // Contacts of one chain whose blends overlap mix their landing points by weight, so the goal moves
+  // continuously from one to the next.
+  std::vector<glm::vec4> mix(static_cast<size_t>(frames) * nc, glm::vec4(0.0f));
+  for (const Planted& pl : planted) {
+    const FootContact& c = *pl.contact;
+    const int blend = plan.ik_chains[pl.chain].blend_frames;
+    const float ramp = static_cast<float>(blend + 1);
+    for (int f = std::max(0, c.first - blend); f <= std::min(frames - 1, c.last + blend); ++f) {
+      const float w = std::min({1.0f, static_cast<float>(f - (c.first - blend) + 1) / ramp,
+                                static_cast<float>(c.last + blend - f + 1) / ramp});
+      const size_t at = static_cast<size_t>(f) * nc + pl.chain;
+      mix[at] += glm::vec4(pl.landed * w, w);
+    }
+  }
+  for (int f = 0; f < frames; ++f)
+    for (size_t ci = 0; ci < nc; ++ci) {
+      const glm::vec4 m = mix[static_cast<size_t>(f) * nc + ci];
+      if (m.w > 0.0f) table[static_cast<size_t>(f) * row + ci] = glm::vec4(glm::vec3(m) / m.w, std::min(1.0f, m.w));
+    }
   return table;
 }
 
