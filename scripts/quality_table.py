@@ -52,6 +52,32 @@ def run(cmd):
     return subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True)
 
 
+AGREEMENT_SCRIPT = r"""
+import json, sys
+import numpy as np
+sys.path.insert(0, sys.argv[1])
+import evaluate as E
+src, tgt, _ = E.load_pair(sys.argv[2], sys.argv[3], max_frames=int(sys.argv[4]))
+mapn = E.name_mapper(src.ch.kind, tgt.ch.kind)
+feet = [f for f in E.FEET[src.ch.kind] if src.has(f) and tgt.has(mapn(f))]
+def down(track, names):
+    Y = np.stack([track.lm(n)[:, 1] for n in names], axis=1)
+    return (Y - Y.min()) < E.CONTACT_FRACTION * track.ch.height
+s, t = down(src, feet), down(tgt, [mapn(f) for f in feet])
+json.dump({"agreement": float((s == t).mean()),
+           "per_foot": {f: float((s[:, i] == t[:, i]).mean()) for i, f in enumerate(feet)}}, sys.stdout)
+"""
+
+
+def contact_agreement(eval_dir, src_arg, out_arg, max_frames):
+    """The fraction of (frame, foot) pairs on which the output's foot is in contact exactly when the
+    source's is, both labelled as the evaluator's foot_sliding labels them (the ankle landmark within
+    5 % of the character's height above the clip's lowest foot point), on the evaluator's frames.
+    Computed with the evaluator's own loader and landmarks (imported, not changed)."""
+    r = run(["/usr/bin/python3", "-c", AGREEMENT_SCRIPT, eval_dir, src_arg, out_arg, str(max_frames)])
+    return json.loads(r.stdout) if r.returncode == 0 else None
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--eval", default=os.path.join(ROOT, "..", "shared", "eval"))
@@ -93,13 +119,14 @@ def main():
             rows.append((label, kind, None, "evaluate failed: " + (e.stderr.strip().splitlines() or ["?"])[-1]))
             continue
         rep = json.loads(e.stdout)
+        rep["contact_agreement"] = contact_agreement(a.eval, src_arg, out + ":" + out_clip, a.max_frames)
         reports[label] = rep
         rows.append((label, kind, rep, "%.1f s" % (time.time() - t0)))
-    lines = ["| pair | kind | dir mean / p95 (deg) | L/R swapped | drift (height) | ground offset | slide ratio | verdict | meets targets |",
-             "|---|---|---|---|---|---|---|---|---|"]
+    lines = ["| pair | kind | dir mean / p95 (deg) | L/R swapped | drift (height) | ground offset | slide ratio | contact agreement | verdict | meets targets |",
+             "|---|---|---|---|---|---|---|---|---|---|"]
     for label, kind, rep, note in rows:
         if rep is None:
-            lines.append(f"| {label} | {kind} | {note} | | | | | | no |")
+            lines.append(f"| {label} | {kind} | {note} | | | | | | | no |")
             continue
         d = rep["direction_error_deg"]["overall"]
         mean, p95 = d["mean"], d["p95"]
@@ -112,7 +139,9 @@ def main():
         ok = mean <= lm and p95 <= lp and lr is not True and drift <= DRIFT_LIMIT and abs(ground) <= GROUND_LIMIT
         passed += ok
         slide_s = "-" if slide is None else "%.2f" % slide
-        lines.append(f"| {label} | {kind} | {mean:.2f} / {p95:.1f} | {lr} | {drift:.1e} | {ground:+.3f} | {slide_s} | {verdict} | {'yes' if ok else 'no'} |")
+        agree = rep.get("contact_agreement")
+        agree_s = "-" if agree is None else "%.0f %%" % (100.0 * agree["agreement"])
+        lines.append(f"| {label} | {kind} | {mean:.2f} / {p95:.1f} | {lr} | {drift:.1e} | {ground:+.3f} | {slide_s} | {agree_s} | {verdict} | {'yes' if ok else 'no'} |")
     lines.append("")
     lines.append(f"{passed} of {len(rows)} pairs meet every target (humanoid mean <= 2 deg, p95 <= 10; creature mean <= 5, "
                  f"p95 <= 15; L/R right; drift <= 1e-5 of height; |ground offset| <= 0.03 of height).")
