@@ -4,10 +4,16 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
+#include <cstdio>
+#include <fstream>
 #include <map>
+
+#include <nlohmann/json.hpp>
 
 #include "../loaded_rig.h"
 #include "../retarget_util.h"
+#include "../test_util.h"
 #include "chainshift/contacts.h"
 #include "chainshift/device.h"
 
@@ -340,6 +346,60 @@ TEST(Planting, PlantedFeetCarryTheBodyInsteadOfBendingTheLeg) {
   EXPECT_GE(worst_bent, 0.05f);     // without follow_plants the leg bends to reach the plant
   EXPECT_LE(worst_hold, 1e-4f);
   EXPECT_LE(worst_pelvis_jump, worst_free_jump + 0.02f * h);  // the carried body never jumps
+}
+
+}  // namespace
+}  // namespace chainshift
+
+namespace chainshift {
+namespace {
+
+// Detection against hand-labelled contacts (tests/data/contacts_*.json, README there: labelled once
+// from printed ankle heights and speeds and checked on plots): frames 0-599 of cmu_01_01 (standing,
+// three jumps; 120 fps) and the whole in-place KayKit Walking_A (33 frames, 30 fps). Per labelled
+// ankle, the frames on which detection and the labels agree (both in contact or both not) are at
+// least 90 % of the labelled range (measured: cmu 98.7 % left, 97.8 % right; KayKit 97.0 % left, 100 %
+// right: detection starts CMU's landings 1-6 frames later and drops KayKit's one-frame landing at the
+// loop's end, shorter than the minimum duration).
+TEST(Contacts, DetectionAgreesWithHandLabelledFrames) {
+  struct Labelled {
+    const char *labels, *reference, *target;
+  };
+  const Labelled files[] = {{"contacts_cmu_01_01.json", "", "rigify_human.glb"},
+                            {"contacts_kaykit_walking_a.json", "kaykit_mannequin/manny_med_mod.gltf", "cesiumman/CesiumMan.gltf"}};
+  for (const Labelled& file : files) {
+    SCOPED_TRACE(file.labels);
+    std::ifstream in(testing::data_path(file.labels));
+    ASSERT_TRUE(in.good());
+    const nlohmann::json labels = nlohmann::json::parse(in);
+    const std::string source = labels.at("source"), clip_name = labels.at("clip");
+    const int first = labels.at("frames").at(0), last = labels.at("frames").at(1);
+    const auto s = testing::load(source, file.reference);
+    const auto t = testing::load(file.target);
+    const Clip& clip = s->character.clips[clip_name.empty() ? 0 : s->character.find_clip(clip_name)];
+    const ChainMapping m = match_chains(s->rig, t->rig);
+    const ClipWork work = prepare_clip(s->rig, t->rig, m, {}, clip, source, file.target).take();
+    ASSERT_GT(work.frames.frames, last);
+    std::map<std::string, std::vector<std::uint8_t>> labelled, detected;
+    for (const auto& c : labels.at("contacts")) {
+      auto& frames = labelled[c.at("foot").get<std::string>()];
+      frames.resize(static_cast<size_t>(work.frames.frames), 0);
+      for (int f = c.at("first").get<int>(); f <= c.at("last").get<int>(); ++f) frames[static_cast<size_t>(f)] = 1;
+    }
+    ASSERT_EQ(labelled.size(), 2u);
+    for (const auto& [foot, frames] : labelled) detected[foot].assign(frames.size(), 0);
+    for (const FootContact& c : work.contacts)
+      if (auto d = detected.find(c.name); d != detected.end())
+        for (int f = c.first; f <= c.last; ++f) d->second[static_cast<size_t>(f)] = 1;
+    for (const auto& [foot, frames] : labelled) {
+      int agree = 0;
+      for (int f = first; f <= last; ++f) agree += frames[static_cast<size_t>(f)] == detected[foot][static_cast<size_t>(f)];
+      const double share = static_cast<double>(agree) / (last - first + 1);
+      std::printf("%s %s: detection agrees with the labels on %d of %d frames (%.1f %%)\n", source.c_str(), foot.c_str(),
+                  agree, last - first + 1, 100.0 * share);
+      EXPECT_GE(share, 0.9) << foot;
+    }
+  }
 }
 
 }  // namespace
