@@ -144,7 +144,10 @@ def main():
         lines.append(f"| {label} | {kind} | {mean:.2f} / {p95:.1f} | {lr} | {drift:.1e} | {ground:+.3f} | {slide_s} | {agree_s} | {verdict} | {'yes' if ok else 'no'} |")
     lines.append("")
     lines.append(f"{passed} of {len(rows)} pairs meet every target (humanoid mean <= 2 deg, p95 <= 10; creature mean <= 5, "
-                 f"p95 <= 15; L/R right; drift <= 1e-5 of height; |ground offset| <= 0.03 of height).")
+                 f"p95 <= 15; L/R right; drift <= 1e-5 of height; |ground offset| <= 0.03 of height). Contact agreement: "
+                 f"the share of frame-foot pairs on which the output's ankle is down exactly when the source's is, both "
+                 f"labelled as the evaluator's foot_sliding labels them (issue 12's target: >= 90 %; not part of the "
+                 f"targets counted here).")
     print("\n".join(lines))
     if a.update_readme:
         readme = os.path.join(ROOT, "README.md")
