@@ -226,7 +226,7 @@ nlohmann::json planting_cost(const Options& o, int all, const Loaded& source, co
     const size_t nc = plan.ik_chains.size();
     for (int f = 0; f < dense.frames; ++f)
       for (size_t c = 0; c < nc; ++c)
-        if (table[static_cast<size_t>(f) * nc + c].w > 0.0f) {
+        if (table[static_cast<size_t>(f) * plant_row(plan) + c].w > 0.0f) {
           ++planted_frames;
           break;
         }
