@@ -48,12 +48,16 @@ add_library(chainshift_gpu ${GPU_SOURCES} ${CHAINSHIFT_SHADER_HEADERS})
 add_dependencies(chainshift_gpu chainshift_shaders)
 target_include_directories(chainshift_gpu PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src/gpu ${CMAKE_CURRENT_SOURCE_DIR}/shaders
                            ${CHAINSHIFT_SHADER_DIR})
-target_link_libraries(chainshift_gpu PUBLIC chainshift_core Vulkan::Vulkan PRIVATE $<BUILD_INTERFACE:chainshift_warnings>)
+# Vulkan's headers only: the loader, libvulkan.so.1, is opened at run time (src/gpu/vulkan_loader.cpp
+# defines every vk* entry point chainshift calls as a forwarder to it), so the command starts without
+# libvulkan1 installed and `--device cpu` never opens it. Nothing may link Vulkan::Vulkan: a call to an
+# entry point the forwarders lack is then a link error (scripts/gen_vulkan_entry_points.py adds it).
+target_link_libraries(chainshift_gpu PUBLIC chainshift_core Vulkan::Headers PRIVATE ${CMAKE_DL_LIBS} $<BUILD_INTERFACE:chainshift_warnings>)
 
 if(CHAINSHIFT_BUILD_TESTS)
   file(GLOB GPU_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/tests/gpu/*.cpp)
   add_executable(gpu_tests ${GPU_TESTS})
-  target_link_libraries(gpu_tests PRIVATE chainshift_io chainshift_gpu GTest::gtest_main Vulkan::Vulkan chainshift_warnings)
+  target_link_libraries(gpu_tests PRIVATE chainshift_io chainshift_gpu GTest::gtest_main chainshift_warnings)
   target_compile_definitions(gpu_tests PRIVATE CHAINSHIFT_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/tests/data")
   # The layout test reads plan_pack.h (src/gpu) and plan_layout.h (shaders): the packed plan itself.
   target_include_directories(gpu_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src/gpu ${CMAKE_CURRENT_SOURCE_DIR}/shaders)

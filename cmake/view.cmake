@@ -29,11 +29,12 @@ if(EXISTS ${CHAINSHIFT_IMGUI_BACKEND_SOURCES}/imgui_impl_vulkan.cpp AND EXISTS $
   add_library(chainshift_imgui_backends STATIC ${CHAINSHIFT_IMGUI_BACKEND_SOURCES}/imgui_impl_glfw.cpp
               ${CHAINSHIFT_IMGUI_BACKEND_SOURCES}/imgui_impl_vulkan.cpp)
   target_include_directories(chainshift_imgui_backends SYSTEM PUBLIC ${CHAINSHIFT_IMGUI_INCLUDE_DIR} ${CHAINSHIFT_IMGUI_INCLUDE_DIR}/backends)
-  target_link_libraries(chainshift_imgui_backends PUBLIC glfw Vulkan::Vulkan)
+  # Their vk* calls go to chainshift_gpu's forwarders to the loader opened at run time (src/gpu/vulkan_loader.cpp).
+  target_link_libraries(chainshift_imgui_backends PUBLIC glfw chainshift_gpu)
   target_link_libraries(chainshift_imgui INTERFACE chainshift_imgui_backends)
 endif()
 # Debian builds imgui against its libstb (stb_truetype, stb_rect_pack: imgui.pc Requires stb).
-target_link_libraries(chainshift_imgui INTERFACE ${CHAINSHIFT_IMGUI_LIBRARY} ${CHAINSHIFT_STB_LIBRARY} glfw Vulkan::Vulkan)
+target_link_libraries(chainshift_imgui INTERFACE ${CHAINSHIFT_IMGUI_LIBRARY} ${CHAINSHIFT_STB_LIBRARY} glfw chainshift_gpu)
 
 file(GLOB VIEW_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/view/*.cpp)
 target_sources(chainshift PRIVATE ${VIEW_SOURCES})

@@ -13,6 +13,7 @@
 
 #include "chainshift/gpu.h"
 #include "vk_handles.h"
+#include "vulkan_loader.h"
 
 namespace chainshift::gpu {
 
@@ -227,6 +228,8 @@ Result<Context> Context::create(const ContextOptions& options) {
     s->echo = options.echo_validation;
     s->callback = options.on_validation_message;
     s->cache_path = options.pipeline_cache_path;
+    // No libvulkan.so.1 (it is opened at run time: vulkan_loader.cpp): say so, not VK_ERROR_INITIALIZATION_FAILED.
+    if (const std::string& missing = vulkan_loader_missing(); !missing.empty()) return Error(missing, ErrorCode::kUnsupported);
     const char* kValidation = "VK_LAYER_KHRONOS_validation";
     std::vector<const char*> layers, extensions;
     if (options.validation) {
