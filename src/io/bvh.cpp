@@ -140,6 +140,7 @@ class Lexer {
     return peeked_;
   }
   int line() const { return line_; }
+  size_t bytes_left() const { return text_.size() - pos_; }  // not yet scanned
 
  private:
   static bool is_space(char c) { return c == ' ' || c == '\t' || c == '\n' || c == '\r' || c == '\f' || c == '\v'; }
@@ -447,6 +448,13 @@ class BvhParser {
     // every later value. Storage grows with the rows actually present, never with "Frames:".
     std::vector<double> row(width);
     long long present = 0;
+    // Room for the rows the rest of the text can hold (a value takes two bytes at least: a digit
+    // and a separator), never more than declared: the keys grow in place rather than by doubling,
+    // and a 'Frames:' larger than the file reserves nothing the file does not back.
+    if (width > 0) {
+      const size_t rows = std::min<size_t>(static_cast<size_t>(declared), lex_.bytes_left() / (2 * width));
+      for (Channel& ch : clip.channels) ch.values.reserve(rows * (ch.path == ChannelPath::kRotation ? 4 : 3));
+    }
     while (const Token* first = lex_.peek()) {
       const int line = first->line;
       const std::string what = "frame " + std::to_string(present);
@@ -856,8 +864,8 @@ std::string write_bvh_text(const Skeleton& skeleton, const DenseClip& dense, con
 
 Result<Character> read_bvh(const std::string& path, const LoadOptions& options) {
   return guarded_result(path, [&]() -> Result<Character> {
-    const std::string text = read_file_limited(path, options.limits.max_file_bytes);
-    return BvhParser(path, text, options.limits).parse();
+    const MappedFile file(path, options.limits.max_file_bytes);
+    return BvhParser(path, file.bytes(), options.limits).parse();
   });
 }
 

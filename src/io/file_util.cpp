@@ -1,3 +1,8 @@
+#include <fcntl.h>
+#include <sys/mman.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
 #include <algorithm>
 #include <cctype>
 #include <cstdio>
@@ -75,6 +80,27 @@ std::string read_file_limited(const std::string& path, uint64_t max_bytes) {
   bytes.resize(static_cast<size_t>(in.gcount()));  // a file that grew since its size was read is not read further
   if (in.bad()) throw Error(path + ": read error", ErrorCode::kIo);
   return bytes;
+}
+
+MappedFile::MappedFile(const std::string& path, uint64_t max_bytes) {
+  std::ifstream probe;
+  const uintmax_t size = open_limited(path, max_bytes, probe);  // the checks and messages of read_file_limited
+  probe.close();
+  const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+  struct stat st {};
+  if (fd >= 0 && ::fstat(fd, &st) == 0 && S_ISREG(st.st_mode) && st.st_size > 0 && static_cast<uintmax_t>(st.st_size) <= size) {
+    void* p = ::mmap(nullptr, static_cast<size_t>(st.st_size), PROT_READ, MAP_PRIVATE | MAP_POPULATE, fd, 0);
+    if (p != MAP_FAILED) {
+      map_ = p;
+      size_ = static_cast<size_t>(st.st_size);
+    }
+  }
+  if (fd >= 0) ::close(fd);
+  if (!map_ && size > 0) copy_ = read_file_limited(path, max_bytes);
+}
+
+MappedFile::~MappedFile() {
+  if (map_) ::munmap(map_, size_);
 }
 
 void read_file_blocks(const std::string& path, uint64_t max_bytes, const std::function<void(const char*, size_t)>& on_block) {
@@ -156,9 +182,12 @@ bool resolves_inside(const fs::path& canonical_root, const fs::path& path) {
   return p != resolved.end() && !p->empty();  // strictly inside: the folder itself is no file in it
 }
 
-bool write_file_checked(const fs::path& path, std::string_view bytes) {
+bool write_file_checked(const fs::path& path, std::string_view bytes) { return write_file_checked(path, std::vector{bytes}); }
+
+bool write_file_checked(const fs::path& path, const std::vector<std::string_view>& pieces) {
   std::ofstream out(path, std::ios::binary | std::ios::trunc);
-  if (out) out.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
+  for (const std::string_view piece : pieces)
+    if (out) out.write(piece.data(), static_cast<std::streamsize>(piece.size()));
   if (out) out.close();
   if (out) return true;
   std::error_code ec;

@@ -676,7 +676,7 @@ bool keep_image_bytes(tinygltf::Image* image, int index, std::string* err, std::
 namespace {
 
 // The document once its bytes are checked: tinygltf, then the skeleton, bind pose and clips.
-Result<Character> read_document(const std::string& path, const std::string& bytes, bool binary, BesideDocument& beside,
+Result<Character> read_document(const std::string& path, std::string_view bytes, bool binary, BesideDocument& beside,
                                 const LoadOptions& options) {
   try {
     const LoadLimits& limits = options.limits;
@@ -943,10 +943,11 @@ Result<Character> read_gltf(const std::string& path, const LoadOptions& options)
     StringLengthScan scan(path, limits.max_data_uri_bytes);
     // A .gltf is scanned before it is read (block by block, nothing kept); a .glb's JSON chunk once read.
     if (!binary) read_file_blocks(path, limits.max_file_bytes, [&](const char* p, size_t n) { scan.feed(p, n); });
-    const std::string bytes = read_file_limited(path, limits.max_file_bytes);
+    const MappedFile file(path, limits.max_file_bytes);
+    const std::string_view bytes = file.bytes();
     std::pair<size_t, size_t> json{0, bytes.size()};
     if (binary) {
-      json = check_glb(path, bytes.size(), limits, [&](uint64_t at, size_t n) { return bytes.substr(at, n); });
+      json = check_glb(path, bytes.size(), limits, [&](uint64_t at, size_t n) { return std::string(bytes.substr(at, n)); });
       scan.feed(bytes.data() + json.first, json.second);
     }
     BesideDocument beside{std::filesystem::absolute(path).parent_path().string(), {}, &options, nullptr, {}};
@@ -969,9 +970,9 @@ Result<Character> read_gltf_bytes(std::string_view bytes_in, bool binary, const 
     if (bytes_in.size() > limits.max_file_bytes)
       fail_limit(name, "the file size in bytes", bytes_in.size(), limits.max_file_bytes, "max_file_bytes");
     if (bytes_in.size() > std::numeric_limits<uint32_t>::max()) return Error(name + ": larger than 4 GiB, which glTF does not allow");
-    const std::string bytes(bytes_in);
+    const std::string_view bytes = bytes_in;  // parsed where the caller keeps them
     std::pair<size_t, size_t> json{0, bytes.size()};
-    if (binary) json = check_glb(name, bytes.size(), limits, [&](uint64_t at, size_t n) { return bytes.substr(at, n); });
+    if (binary) json = check_glb(name, bytes.size(), limits, [&](uint64_t at, size_t n) { return std::string(bytes.substr(at, n)); });
     StringLengthScan scan(name, limits.max_data_uri_bytes);
     scan.feed(bytes.data() + json.first, json.second);
     BesideDocument beside{"", {}, &options, nullptr, {}};

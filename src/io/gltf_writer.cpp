@@ -7,6 +7,7 @@
 #undef TINYGLTF_IMPLEMENTATION
 
 #include <algorithm>
+#include <bit>
 #include <cctype>
 #include <cmath>
 #include <cstring>
@@ -15,7 +16,8 @@
 #include <map>
 #include <random>
 #include <set>
-#include <sstream>
+#include <span>
+#include <string_view>
 
 #include "chainshift/io.h"
 #include "gltf_internal.h"
@@ -70,9 +72,6 @@ struct ImageFiles {
   std::set<std::string> used;
   std::string failed;  // an image file that could not be written completely
 };
-
-// A .glb embeds its images: nothing is written beside it, every URI left stays as it is.
-bool keep_image_uri(const std::string*, const std::string*, const tinygltf::Image*, bool, std::string*, void*) { return false; }
 
 // A URI for a file name we chose (letters, digits and -._~ as they are, the rest %-escaped).
 std::string encode_uri_name(const std::string& name) {
@@ -135,6 +134,20 @@ void check_new_clip(const std::string& out_path, const Clip& clip, size_t index)
   }
 }
 
+// The bytes write_gltf appends to buffer 0 at most: every new channel's key times and values, and
+// for a .glb the other buffers and the external images it embeds, each with its 4-byte alignment.
+// Reserved once, so buffer 0 grows in place instead of being copied at every doubling.
+size_t bytes_to_append(const tinygltf::Model& m, std::span<const Clip> new_clips, bool binary) {
+  size_t n = 0;
+  for (const Clip& clip : new_clips)
+    for (const Channel& c : clip.channels) n += (c.times.size() + c.values.size()) * sizeof(float) + 6;
+  if (binary) {
+    for (size_t b = 1; b < m.buffers.size(); ++b) n += m.buffers[b].data.size() + 3;
+    for (const auto& image : m.images) n += image.image.size() + 3;
+  }
+  return n;
+}
+
 // A .glb holds one buffer: later buffers move into buffer 0 and their bufferViews follow.
 void merge_buffers(tinygltf::Model& m) {
   if (m.buffers.size() < 2) return;
@@ -194,6 +207,66 @@ std::shared_ptr<GltfAsset> skeleton_document(const Skeleton& s) {
   return asset;
 }
 
+// TinyGLTF::WriteGltfSceneToStream(m, out, prettyPrint=false, writeBinary=true) with an image
+// writer that writes nothing (a .glb embeds its images, and every URI left stays as it is), byte for byte, written in one pass: the BIN chunk goes from buffer 0
+// straight to the file, where tinygltf copies it into a second buffer and the whole file through a
+// growing string stream (two to three copies of the output and their page faults).
+bool write_glb(const tinygltf::Model& m, const fs::path& file) {
+  static_assert(std::endian::native == std::endian::little, "the GLB header and chunk words are written as they are in memory");
+  using namespace tinygltf;
+  JsonDocument output;
+  SerializeGltfModel(&m, output);  // everything but buffers and images
+  const std::vector<unsigned char>* bin = nullptr;
+  if (!m.buffers.empty()) {
+    json buffers;
+    JsonReserveArray(buffers, m.buffers.size());
+    for (size_t i = 0; i < m.buffers.size(); ++i) {
+      const Buffer& b = m.buffers[i];
+      json buffer;
+      if (i == 0 && b.uri.empty()) {  // SerializeGltfBufferBin, without its copy of the bytes
+        SerializeNumberProperty("byteLength", b.data.size(), buffer);
+        bin = &b.data;
+        if (b.name.size()) SerializeStringProperty("name", b.name, buffer);
+        if (b.extras.Type() != NULL_TYPE) SerializeValue("extras", b.extras, buffer);
+      } else {
+        SerializeGltfBuffer(b, buffer);
+      }
+      JsonPushBack(buffers, std::move(buffer));
+    }
+    JsonAddMember(output, "buffers", std::move(buffers));
+  }
+  if (!m.images.empty()) {
+    json images;
+    JsonReserveArray(images, m.images.size());
+    for (const Image& image : m.images) {
+      json j;
+      SerializeGltfImage(image, image.uri, j);  // every image keeps its URI
+      JsonPushBack(images, std::move(j));
+    }
+    JsonAddMember(output, "images", std::move(images));
+  }
+  const std::string content = JsonToString(output);
+  // The layout of WriteBinaryGltfStream: header, JSON chunk padded with spaces, BIN chunk padded with zeros.
+  const size_t bin_size = bin ? bin->size() : 0;
+  const uint32_t content_padding = content.size() % 4 == 0 ? 0 : 4 - content.size() % 4;
+  const uint32_t bin_padding = bin_size % 4 == 0 ? 0 : 4 - bin_size % 4;
+  const auto u32 = [](size_t v) { return static_cast<uint32_t>(v); };
+  const uint32_t header[3] = {0x46546C67u /* "glTF" */, 2u,
+                              u32(12 + 8 + content.size() + content_padding + (bin_size ? 8 + bin_size + bin_padding : 0))};
+  const uint32_t json_chunk[2] = {u32(content.size() + content_padding), 0x4E4F534Au};
+  const uint32_t bin_chunk[2] = {u32(bin_size + bin_padding), 0x004E4942u};
+  const char spaces[4] = {' ', ' ', ' ', ' '}, zeros[4] = {0, 0, 0, 0};
+  std::vector<std::string_view> pieces = {{reinterpret_cast<const char*>(header), sizeof header},
+                                          {reinterpret_cast<const char*>(json_chunk), sizeof json_chunk},
+                                          content,
+                                          {spaces, content_padding}};
+  if (bin_size)
+    pieces.insert(pieces.end(), {{reinterpret_cast<const char*>(bin_chunk), sizeof bin_chunk},
+                                 {reinterpret_cast<const char*>(bin->data()), bin_size},
+                                 {zeros, bin_padding}});
+  return write_file_checked(file, pieces);
+}
+
 }  // namespace
 
 Status write_gltf(const Character& target, std::span<const Clip> new_clips, const std::string& out_path) {
@@ -212,6 +285,10 @@ Status write_gltf(const Character& target, std::span<const Clip> new_clips, cons
 
     GltfAsset doc = *source;  // a copy: the character stays as it was read
     tinygltf::Model& m = doc.model;
+    if (const size_t more = bytes_to_append(m, new_clips, binary); more > 0) {
+      if (m.buffers.empty()) m.buffers.emplace_back();
+      m.buffers[0].data.reserve(m.buffers[0].data.size() + more);
+    }
     for (const Clip& clip : new_clips) {
       tinygltf::Animation anim;
       anim.name = clip.name;
@@ -291,11 +368,7 @@ Status write_gltf(const Character& target, std::span<const Clip> new_clips, cons
     image_files.folder = temp;
     const fs::path main_file = temp / out.filename();
     if (binary) {
-      writer.SetImageWriter(keep_image_uri, nullptr);
-      std::ostringstream glb;
-      if (!writer.WriteGltfSceneToStream(&m, glb, /*prettyPrint=*/false, /*writeBinary=*/true) ||
-          !write_file_checked(main_file, glb.view()))
-        return Error(out_path + ": writing the glTF document failed (disk full?)");
+      if (!write_glb(m, main_file)) return Error(out_path + ": writing the glTF document failed (disk full?)");
     } else {
       writer.SetImageWriter(copy_image_bytes, &image_files);
       const bool written = writer.WriteGltfSceneToFile(&m, main_file.string(), /*embedImages=*/false,

@@ -50,6 +50,24 @@ void resize_joint_tables(Skeleton& s, size_t n, std::uint8_t deforms = 0);
 // first, so an oversized file is refused before any byte of it is read).
 std::string read_file_limited(const std::string& path, uint64_t max_bytes);
 
+// The same checks, then the whole file mapped read-only (mmap of the page cache, populated at once:
+// no copy, no zero-filled buffer, no page fault per page) for a reader that parses it in place; read
+// into memory instead where it cannot be mapped. A file truncated by another process while it is
+// mapped ends the process with SIGBUS, as it would for any program that maps its input.
+class MappedFile {
+ public:
+  MappedFile(const std::string& path, uint64_t max_bytes);
+  ~MappedFile();
+  MappedFile(const MappedFile&) = delete;
+  MappedFile& operator=(const MappedFile&) = delete;
+  std::string_view bytes() const { return map_ ? std::string_view(static_cast<const char*>(map_), size_) : std::string_view(copy_); }
+
+ private:
+  void* map_ = nullptr;
+  size_t size_ = 0;
+  std::string copy_;  // when mapping fails
+};
+
 // The same checks, then the file's bytes handed to `on_block` 1 MiB at a time through one buffer
 // (nothing kept); `on_block` may throw to stop the read.
 void read_file_blocks(const std::string& path, uint64_t max_bytes, const std::function<void(const char*, size_t)>& on_block);
@@ -60,6 +78,9 @@ std::string read_file_range(const std::string& path, uint64_t offset, size_t n);
 // Writes `bytes` to `path` (created or truncated) and checks every step, the close included; on a
 // failure the file is removed and false returned.
 bool write_file_checked(const std::filesystem::path& path, std::string_view bytes);
+// The same for a file made of `pieces` one after the other, written from where they are (no copy
+// of them joined).
+bool write_file_checked(const std::filesystem::path& path, const std::vector<std::string_view>& pieces);
 
 // "%2e%2e/my%20skin.png" -> "../my skin.png" (a '%' not followed by two hex digits stays as it is).
 std::string percent_decode(const std::string& text);
