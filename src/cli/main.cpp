@@ -3,6 +3,11 @@
 // Exit codes: 0 success; 1 a bad input file or a failed job (a chainshift::Error); 2 a usage
 // error (no or an unknown subcommand, an unknown flag, a missing or bad flag value). Every error
 // line starts with "chainshift:" and names the flag or file.
+#include <malloc.h>
+#include <sys/mman.h>
+#include <unistd.h>
+
+#include <cstdint>
 #include <exception>
 #include <iostream>
 #include <string>
@@ -54,9 +59,31 @@ std::string parse_error_message(const CLI::App& app, const CLI::App* sub, const 
   return what;
 }
 
+// One run allocates and frees tens of MB of frame arrays (sampling, the floor, forward kinematics,
+// the output's buffer): glibc hands every block over 128 KiB back to the kernel when it is freed
+// (munmap, heap trim) and the next one is faulted in again page by page, which was about a third of
+// the main job's time (issue 13). Freed memory is kept for the next allocation instead, in one heap
+// grown 64 MiB at a time whose pages are transparent huge pages where the kernel gives them on
+// request (THP "madvise"): one fault per 2 MiB instead of per 4 KiB.
+void keep_freed_memory() {
+  constexpr int kMiB = 1 << 20;
+  mallopt(M_MMAP_THRESHOLD, 32 * kMiB);  // glibc's largest; bigger blocks are still mapped on their own
+  mallopt(M_TRIM_THRESHOLD, 1024 * kMiB);
+  mallopt(M_TOP_PAD, 64 * kMiB);
+  const auto before = reinterpret_cast<std::uintptr_t>(sbrk(0));
+  void* volatile grow = malloc(kMiB);  // the heap grows by the block and the pad: one region to advise (volatile: kept)
+  const auto after = reinterpret_cast<std::uintptr_t>(sbrk(0));
+  free(grow);
+  constexpr std::uintptr_t kHuge = 2 * kMiB;
+  const std::uintptr_t from = (before + kHuge - 1) & ~(kHuge - 1), to = after & ~(kHuge - 1);
+  if (before != static_cast<std::uintptr_t>(-1) && to > from + 2 * kHuge)
+    madvise(reinterpret_cast<void*>(from), to - from, MADV_HUGEPAGE);  // a hint: refused or ignored, nothing changes
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
+  keep_freed_memory();
   CLI::App app{"chainshift: kinematic-chain motion retargeting"};
   app.require_subcommand(1);
   chainshift::cli::register_inspect(app);
