@@ -30,3 +30,16 @@ if(CHAINSHIFT_BUILD_TESTS AND NOT CHAINSHIFT_SANITIZE)
   add_test(NAME bench_readers_runs COMMAND readers ${CMAKE_SOURCE_DIR}/tests/data --min-time 0)
   set_tests_properties(bench_readers_runs PROPERTIES TIMEOUT 300)
 endif()
+# Start-up and I/O (issue 13 item 5): `startup [DATA_DIR] [--runs N] [--json]`, the main job as a fresh
+# `chainshift retarget` process beside its retarget step, with page faults (bench/startup.cpp).
+if(TARGET chainshift)
+  add_executable(startup bench/startup.cpp)
+  target_link_libraries(startup PRIVATE nlohmann_json::nlohmann_json chainshift_warnings)
+  target_compile_definitions(startup PRIVATE CHAINSHIFT_BENCH_DATA_DIR="${CMAKE_SOURCE_DIR}/tests/data"
+    CHAINSHIFT_EXE="$<TARGET_FILE:chainshift>")
+  add_dependencies(startup chainshift)
+  if(CHAINSHIFT_BUILD_TESTS AND NOT CHAINSHIFT_SANITIZE)
+    add_test(NAME bench_startup_runs COMMAND startup ${CMAKE_SOURCE_DIR}/tests/data --runs 1 --device cpu)
+    set_tests_properties(bench_startup_runs PROPERTIES TIMEOUT 120)
+  endif()
+endif()
