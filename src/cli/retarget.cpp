@@ -135,6 +135,12 @@ void run_retarget(const RetargetArgs& a) {
   std::vector<DenseClip> results_frames = device->run(work, a.threads, &device_notes).take();
   const double run_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - run_start).count();
   for (const auto& n : device_notes) note(n);
+  std::vector<std::pair<int, std::vector<FootContact>>> frames_and_contacts;
+  for (ClipWork& w : prepared) frames_and_contacts.emplace_back(w.frames.frames, std::move(w.contacts));
+  // The source frames and plans are done with: their memory serves the output's clips and buffer
+  // instead of fresh pages (each fresh page is a page fault and a zeroed page).
+  work.clear();
+  prepared = {};
 
   std::vector<Clip> baked;
   DenseClip bvh_frames;
@@ -149,10 +155,11 @@ void run_retarget(const RetargetArgs& a) {
       if (name != clip->name)
         note("the output already has a clip named '" + clip->name + "': the retargeted one is named '" + name + "'");
       baked.push_back(clip_from_dense(target.skeleton, name, results_frames[c]));
+      results_frames[c] = DenseClip{};  // likewise, for the writer
     } else {
       bvh_frames = std::move(results_frames[c]);
     }
-    results.push_back({name, clip->name, prepared[c].frames.frames, prepared[c].contacts});
+    results.push_back({name, clip->name, frames_and_contacts[c].first, std::move(frames_and_contacts[c].second)});
   }
   if (kind == OutputKind::kGltf)
     io::write_gltf(target, baked, a.output).take();
