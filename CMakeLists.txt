@@ -121,6 +121,11 @@ if(CHAINSHIFT_BUILD_TESTS)
   file(GLOB IO_TESTS CONFIGURE_DEPENDS tests/io/*.cpp)
   add_executable(io_tests ${IO_TESTS})
   target_link_libraries(io_tests PRIVATE chainshift_io GTest::gtest_main chainshift_warnings)
+  # glb_writer_tests.cpp holds the one-pass .glb writer (src/io/gltf_internal.h) to tinygltf's own
+  # bytes: the internal header, tinygltf's, and chainshift_io's tinygltf configuration.
+  target_include_directories(io_tests PRIVATE src/io)
+  target_include_directories(io_tests SYSTEM PRIVATE ${TINYGLTF_INCLUDE_DIR})
+  target_compile_definitions(io_tests PRIVATE TINYGLTF_NO_STB_IMAGE TINYGLTF_NO_STB_IMAGE_WRITE)
   target_compile_definitions(io_tests PRIVATE CHAINSHIFT_TEST_DATA_DIR="${CHAINSHIFT_TEST_DATA_DIR}"
     CHAINSHIFT_TOOLS_DIR="${CMAKE_CURRENT_SOURCE_DIR}/tests/tools" CHAINSHIFT_EXE="$<TARGET_FILE:chainshift>")
   add_dependencies(io_tests chainshift)  # the hostile-input tests run the command too

@@ -207,10 +207,9 @@ std::shared_ptr<GltfAsset> skeleton_document(const Skeleton& s) {
   return asset;
 }
 
-// TinyGLTF::WriteGltfSceneToStream(m, out, prettyPrint=false, writeBinary=true) with an image
-// writer that writes nothing (a .glb embeds its images, and every URI left stays as it is), byte for byte, written in one pass: the BIN chunk goes from buffer 0
-// straight to the file, where tinygltf copies it into a second buffer and the whole file through a
-// growing string stream (two to three copies of the output and their page faults).
+}  // namespace
+
+// gltf_internal.h says what it writes.
 bool write_glb(const tinygltf::Model& m, const fs::path& file) {
   static_assert(std::endian::native == std::endian::little, "the GLB header and chunk words are written as they are in memory");
   using namespace tinygltf;
@@ -266,8 +265,6 @@ bool write_glb(const tinygltf::Model& m, const fs::path& file) {
                                  {zeros, bin_padding}});
   return write_file_checked(file, pieces);
 }
-
-}  // namespace
 
 Status write_gltf(const Character& target, std::span<const Clip> new_clips, const std::string& out_path) {
   try {
