@@ -376,6 +376,11 @@ extern "C" VKAPI_ATTR void VKAPI_CALL vkGetPhysicalDeviceProperties(VkPhysicalDe
   if (fn) fn(physicalDevice, pProperties);
 }
 
+extern "C" VKAPI_ATTR void VKAPI_CALL vkGetPhysicalDeviceProperties2(VkPhysicalDevice physicalDevice, VkPhysicalDeviceProperties2* pProperties) {
+  static const auto fn = reinterpret_cast<PFN_vkGetPhysicalDeviceProperties2>(chainshift::gpu::vulkan_symbol("vkGetPhysicalDeviceProperties2"));
+  if (fn) fn(physicalDevice, pProperties);
+}
+
 extern "C" VKAPI_ATTR void VKAPI_CALL vkGetPhysicalDeviceQueueFamilyProperties(VkPhysicalDevice physicalDevice, uint32_t* pQueueFamilyPropertyCount, VkQueueFamilyProperties* pQueueFamilyProperties) {
   static const auto fn = reinterpret_cast<PFN_vkGetPhysicalDeviceQueueFamilyProperties>(chainshift::gpu::vulkan_symbol("vkGetPhysicalDeviceQueueFamilyProperties"));
   if (fn) fn(physicalDevice, pQueueFamilyPropertyCount, pQueueFamilyProperties);
