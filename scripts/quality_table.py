@@ -64,8 +64,28 @@ def down(track, names):
     Y = np.stack([track.lm(n)[:, 1] for n in names], axis=1)
     return (Y - Y.min()) < E.CONTACT_FRACTION * track.ch.height
 s, t = down(src, feet), down(tgt, [mapn(f) for f in feet])
+# Ground offset with each foot measured from its own rest height (issue 12, item 3): as the
+# evaluator's ground_offset.value_anatomy (source from its clip's ground, target from its rest
+# ground, medians over frames of the lowest foot), except that each foot's rest height is taken off
+# that foot before the lowest is chosen, instead of the lowest rest foot's off the lowest foot.
+# None when no foot stands at rest on both sides.
+# Only feet that stand at rest on both sides (within a fifth of the height of the floor): a Trex's
+# "front feet" are its hands, and a T-posed human's hands are no feet.
+def rest_height(track, n):
+    ch = track.ch
+    return (float(ch.canonical(ch.rest[ch.lm[n]])[1]) - ch.ground) / ch.height
+def above_own_rest(track, names, ground):
+    rest = np.array([rest_height(track, n) for n in names])
+    Y = np.stack([(track.lm(n)[:, 1] - ground) / track.ch.height for n in names], axis=1)
+    return float(np.median((Y - rest[None, :]).min(axis=1)))
+standing = [f for f in feet if rest_height(src, f) <= 0.2 and rest_height(tgt, mapn(f)) <= 0.2]
+core = ~np.asarray(src.ch.asset.skeleton.end_site, bool)
+src_ground = float(np.percentile(src.C[:, core, 1].min(axis=1), E.GROUND_PERCENTILE))
+ground = (above_own_rest(tgt, [mapn(f) for f in standing], tgt.ch.ground) - above_own_rest(src, standing, src_ground)
+          if standing else None)
 json.dump({"agreement": float((s == t).mean()),
-           "per_foot": {f: float((s[:, i] == t[:, i]).mean()) for i, f in enumerate(feet)}}, sys.stdout)
+           "per_foot": {f: float((s[:, i] == t[:, i]).mean()) for i, f in enumerate(feet)},
+           "ground_per_foot": ground}, sys.stdout)
 """
 
 
@@ -73,7 +93,8 @@ def contact_agreement(eval_dir, src_arg, out_arg, max_frames):
     """The fraction of (frame, foot) pairs on which the output's foot is in contact exactly when the
     source's is, both labelled as the evaluator's foot_sliding labels them (the ankle landmark within
     5 % of the character's height above the clip's lowest foot point), on the evaluator's frames.
-    Computed with the evaluator's own loader and landmarks (imported, not changed)."""
+    Also the ground offset with each foot from its own rest height (see AGREEMENT_SCRIPT). Computed
+    with the evaluator's own loader and landmarks (imported, not changed)."""
     r = run(["/usr/bin/python3", "-c", AGREEMENT_SCRIPT, eval_dir, src_arg, out_arg, str(max_frames)])
     return json.loads(r.stdout) if r.returncode == 0 else None
 
@@ -95,7 +116,7 @@ def main():
         sys.exit(f"quality_table: no evaluator at {evaluate} (pass --eval DIR)")
     os.makedirs(a.out, exist_ok=True)
     rows, reports = [], {}
-    passed = 0
+    passed = passed_evaluator_ground = 0
     pairs = [p for p in PAIRS if not a.only or a.only in p[0]]
     for label, kind, src, clip, tgt in pairs:
         stem = label.replace(" -> ", "_on_").replace(" ", "_")
@@ -122,11 +143,11 @@ def main():
         rep["contact_agreement"] = contact_agreement(a.eval, src_arg, out + ":" + out_clip, a.max_frames)
         reports[label] = rep
         rows.append((label, kind, rep, "%.1f s" % (time.time() - t0)))
-    lines = ["| pair | kind | dir mean / p95 (deg) | L/R swapped | drift (height) | ground offset | slide ratio | contact agreement | verdict | meets targets |",
-             "|---|---|---|---|---|---|---|---|---|---|"]
+    lines = ["| pair | kind | dir mean / p95 (deg) | L/R swapped | drift (height) | ground offset (evaluator) | ground, each foot from its rest | slide ratio | contact agreement | verdict | meets targets |",
+             "|---|---|---|---|---|---|---|---|---|---|---|"]
     for label, kind, rep, note in rows:
         if rep is None:
-            lines.append(f"| {label} | {kind} | {note} | | | | | | | no |")
+            lines.append(f"| {label} | {kind} | {note} | | | | | | | | no |")
             continue
         d = rep["direction_error_deg"]["overall"]
         mean, p95 = d["mean"], d["p95"]
@@ -136,15 +157,22 @@ def main():
         slide = rep["foot_sliding"].get("ratio")
         verdict = rep["verdict"]
         lm, lp = LIMITS[kind]
-        ok = mean <= lm and p95 <= lp and lr is not True and drift <= DRIFT_LIMIT and abs(ground) <= GROUND_LIMIT
-        passed += ok
-        slide_s = "-" if slide is None else "%.2f" % slide
         agree = rep.get("contact_agreement")
+        own = None if agree is None else agree.get("ground_per_foot")
+        ok = (mean <= lm and p95 <= lp and lr is not True and drift <= DRIFT_LIMIT and own is not None
+              and abs(own) <= GROUND_LIMIT)
+        passed += ok
+        passed_evaluator_ground += ok and abs(ground) <= GROUND_LIMIT
+        slide_s = "-" if slide is None else "%.2f" % slide
         agree_s = "-" if agree is None else "%.0f %%" % (100.0 * agree["agreement"])
-        lines.append(f"| {label} | {kind} | {mean:.2f} / {p95:.1f} | {lr} | {drift:.1e} | {ground:+.3f} | {slide_s} | {agree_s} | {verdict} | {'yes' if ok else 'no'} |")
+        own_s = "-" if own is None else "%+.3f" % own
+        lines.append(f"| {label} | {kind} | {mean:.2f} / {p95:.1f} | {lr} | {drift:.1e} | {ground:+.3f} | {own_s} | {slide_s} | {agree_s} | {verdict} | {'yes' if ok else 'no'} |")
     lines.append("")
     lines.append(f"{passed} of {len(rows)} pairs meet every target (humanoid mean <= 2 deg, p95 <= 10; creature mean <= 5, "
-                 f"p95 <= 15; L/R right; drift <= 1e-5 of height; |ground offset| <= 0.03 of height). Contact agreement: "
+                 f"p95 <= 15; L/R right; drift <= 1e-5 of height; |ground, each foot from its rest| <= 0.03 of height); "
+                 f"{passed_evaluator_ground} with the evaluator's ground offset instead (value_anatomy: the lowest rest "
+                 f"foot's height taken off the lowest foot, which differs where front and hind feet rest at different "
+                 f"heights: the Fox's fore-leg ends at its wrist, 0.11 of height up). Contact agreement: "
                  f"the share of frame-foot pairs on which the output's ankle is down exactly when the source's is, both "
                  f"labelled as the evaluator's foot_sliding labels them (issue 12's target: >= 90 %; not part of the "
                  f"targets counted here).")

@@ -82,6 +82,11 @@ struct ChainGeometry {
 // under 0.05 of height): anchoring the animals' legs at knee and ankle paired the Fox's elbow with
 // the Wolf's (Fox Run -> Wolf 3.3 -> 12.6 deg mean).
 constexpr float kLegFootFraction = 0.25f;
+// A bone below the foot candidate that drops more than this times its horizontal run is still leg.
+constexpr float kSteepBone = 1.0f;
+// ... and drops at least this much (heights): a toe joint straight under a human ankle (CesiumMan's,
+// 0.05 of height) or a chibi's (KayKit, 0.12) is no metatarsus.
+constexpr float kMetatarsusDrop = 0.15f;
 // Joint pairing's leg: its lowest point under 0.05 of height, or under this fraction of its descent
 // (a leg 15 % longer than rigify_human's stands its ankle at 0.0505 of its height; the animals'
 // paws, at 0.15 of their legs' descent, stay out).
@@ -147,7 +152,20 @@ ChainGeometry chain_geometry(const Rig& r, const Chain& c) {
       if (canon(r, g.nodes[i].back()).y - lowest < descent / 3.0f) return static_cast<int>(i);
     return -1;
   };
-  if (descent >= 0.30f && lowest < kLegFootFraction * descent) g.foot = lowest_third();
+  if (descent >= 0.30f && lowest < kLegFootFraction * descent) {
+    g.foot = lowest_third();
+    // A digitigrade leg's hock can fall in the lowest third (the Fox's, at 0.25 of height over a 0.8
+    // descent): the foot is past it while the bone below still descends more steeply than it runs
+    // by at least kMetatarsusDrop (a metatarsus; a foot slopes from the ankle to the toes at well
+    // under 45 degrees, or has its toe joint just under the ankle).
+    while (g.foot >= 0 && static_cast<size_t>(g.foot) + 1 < g.nodes.size()) {
+      const glm::vec3 a0 = canon(r, g.nodes[static_cast<size_t>(g.foot)].back());
+      const glm::vec3 a1 = canon(r, g.nodes[static_cast<size_t>(g.foot) + 1].back());
+      const float drop = a0.y - a1.y, run = glm::length(glm::vec2(a1.x - a0.x, a1.z - a0.z));
+      if (drop <= kSteepBone * run || drop < kMetatarsusDrop) break;
+      ++g.foot;
+    }
+  }
   if (lowest < std::max(0.05f, kPairingFootFraction * descent) && descent >= 0.30f) {
     g.ankle = lowest_third();
     if (g.ankle >= 0) g.ankle_arc = a[index_of(g.nodes[static_cast<size_t>(g.ankle)].back())];

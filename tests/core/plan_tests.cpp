@@ -160,7 +160,7 @@ TEST(Plan, CompilePlanReturnsAnErrorForAMappingThatDoesNotFit) {
 }
 
 // Every leg stands (foot contact), matched or not, bipeds and quadrupeds alike: the feet are each
-// leg's ankle or IK paw, never a tail that rests on the ground (the Apatosaurus's). Before the leg
+// leg's ankle or IK paw (past a digitigrade hock), never a tail that rests on the ground (the Apatosaurus's). Before the leg
 // rule measured a leg's lowest point against its own descent, no animal had a foot (IK paws stand
 // at 0.08-0.10 of height) and no creature pair was grounded.
 TEST(Plan, EveryLegOfEveryCharacterStands) {
@@ -169,7 +169,9 @@ TEST(Plan, EveryLegOfEveryCharacterStands) {
       {"rigify_human.glb", {"foot.L", "foot.R"}},
       {"RobotExpressive.glb", {"Foot.L", "Foot.R"}},
       {"kaykit_mannequin/manny_med_mod.gltf", {"foot.l", "foot.r"}},
-      {"Fox.glb", {"b_LeftHand_011", "b_RightHand_08", "b_LeftFoot01_017", "b_RightFoot01_021"}},
+      // The Fox's hind feet are its paws (Foot02), not the hocks above them (Foot01, 0.25 of height
+      // up, in the lowest third of the leg's descent): a steep metatarsus is still leg.
+      {"Fox.glb", {"b_LeftHand_011", "b_RightHand_08", "b_LeftFoot02_018", "b_RightFoot02_022"}},
       {"quaternius/Wolf.glb", {"IKFrontLeg.L", "IKFrontLeg.R", "IKBackLeg.L", "IKBackLeg.R"}},
       {"quaternius/Horse.glb", {"IKFrontLeg.L", "IKFrontLeg.R", "IKBackLeg.L", "IKBackLeg.R"}},
       {"quaternius/Stag.glb", {"IKFrontLeg.L", "IKFrontLeg.R", "IKBackLeg.L", "IKBackLeg.R"}},
