@@ -572,6 +572,40 @@ RetargetPlan compile(const Rig& source, const Rig& target, const ChainMapping& m
       plan.ik_chains.push_back(ik);
     }
   }
+  // Chords across chains: a driven joint without a chord whose bone leads to a chain of one joint
+  // driven from further down the source (two or more source joints below its driver) follows the
+  // source's chord to that joint: that bone is the only one the target has for the source chain's
+  // bend. George's neck is the last joint of its torso chain (the shoulders branch from it) and its
+  // one bone to the head (a chain of its own) spans CMU's Spine1, Neck and Neck1: imitating Spine1
+  // alone left the neck 12 deg off. Where the child chain has bones of its own (RobotExpressive's
+  // Neck-Head, rigify's spine.004-006), they carry the bend, and the chord would only turn the
+  // shoulders (measured: shoulder line 0.8 -> 3.0 deg). Only where exactly one child is so driven.
+  {
+    std::vector<char> lone(static_cast<size_t>(nt), 0);  // first joint of a target chain of one node
+    for (const Chain& c : target.armature.chains)
+      if (c.nodes().size() == 1) lone[static_cast<size_t>(c.joints.front())] = 1;
+    auto levels_below = [&](int ancestor, int joint) {
+      int n = 0;
+      for (int q = joint; q >= 0; q = ss.parents[q], ++n)
+        if (q == ancestor) return n;
+      return -1;
+    };
+    for (int j = 0; j < nt; ++j) {
+      const int d = plan.driver[j];
+      if (d < 0 || plan.chord_to[j] >= 0 || j == plan.target_pelvis) continue;
+      int child = -1, count = 0;
+      for (int k = j + 1; k < nt; ++k)
+        if (ts.parents[k] == j && lone[static_cast<size_t>(k)] && plan.driver[k] >= 0 && levels_below(d, plan.driver[k]) >= 2) child = k, ++count;
+      if (count != 1) continue;
+      const int to = plan.driver[child];
+      const glm::vec3 chord = world_pos(ss, to) - world_pos(ss, d);
+      const glm::vec3 bone = world_pos(ts, child) - world_pos(ts, j);
+      if (glm::length(chord) <= 1e-6f * source.frame.height || glm::length(bone) <= 1e-6f * target.frame.height) continue;
+      plan.chord_to[j] = to;
+      plan.chord_rest[j] = chord;
+      plan.post[j] = glm::normalize(Minv * align(bone, chord) * rotation_of(ts.bind_world[j]));
+    }
+  }
   // The feet: each character's legs' foot nodes (an ankle, or an IK paw), matched or not, each with
   // its rest height above the lowest rest joint; foot contact compares the lowest of each side's,
   // so an unmatched leg (at rest) stands too. Contacts are found for the source's feet and every
