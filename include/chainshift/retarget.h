@@ -272,8 +272,10 @@ bool plants(const RetargetPlan& plan, const std::vector<FootContact>& contacts);
 // `plant` are 0 throughout). The
 // row's last entry, [f * plant_row(plan) + ik_chains.size()], is (shift, 0): the horizontal move of
 // the pelvis, in the target's world, before IK (root_rules.follow_plants; 0 without it). Contacts
-// outside the clip's frames, and those whose source foot slides further than 0.1 of the source's
-// height, are left out. `source` must fit the plan (the checks of retarget_clip).
+// outside the clip's frames, those whose source foot slides further than 0.1 of the source's
+// height, and those whose source foot leaves its own leg (the joint whose chord leads to it) by more
+// than 0.1 of their rest distance on a frame of the contact (an IK foot authored out of reach), are
+// left out. `source` must fit the plan (the checks of retarget_clip).
 inline size_t plant_row(const RetargetPlan& plan) { return plan.ik_chains.size() + 1; }
 std::vector<glm::vec4> plant_targets(const RetargetPlan& plan, const DenseClip& source, const std::vector<FootContact>& contacts);
 

@@ -69,6 +69,9 @@ struct ChainGeometry {
   // Leg with a knee: the arc of the hip, the last node before the knee that has not yet descended
   // (a fifth of the knee's drop); beyond the first joint when the leg starts with a level bone.
   float hip_arc = 0.0f;
+  // A leg in the wider sense (foot >= 0) whose knee is found the same way (the first node before the
+  // foot below the first joint by a fifth of the descent): its hip's arc, as hip_arc; -1 if none.
+  float wide_hip_arc = -1.0f;
   // Limb: the arc positions of the ends of its two main bones (shoulder, elbow, wrist), when two
   // adjacent bones carry most of its reach; empty otherwise.
   std::vector<float> limb_arc;
@@ -84,6 +87,8 @@ struct ChainGeometry {
 constexpr float kLegFootFraction = 0.25f;
 // A bone below the foot candidate that drops more than this times its horizontal run is still leg.
 constexpr float kSteepBone = 1.0f;
+// A pelvis this far above its spine chain's first joint (heights) is a control over the back.
+constexpr float kFloatingPelvis = 0.1f;
 // ... and drops at least this much (heights): a toe joint straight under a human ankle (CesiumMan's,
 // 0.05 of height) or a chibi's (KayKit, 0.12) is no metatarsus.
 constexpr float kMetatarsusDrop = 0.15f;
@@ -166,6 +171,17 @@ ChainGeometry chain_geometry(const Rig& r, const Chain& c) {
       ++g.foot;
     }
   }
+  if (g.foot >= 0) {
+    int knee = -1;
+    for (int i = 0; i < g.foot && knee < 0; ++i)
+      if (poly[first].y - canon(r, g.nodes[static_cast<size_t>(i)].back()).y >= 0.2f * descent) knee = i;
+    if (knee >= 0) {
+      const float knee_drop = poly[first].y - canon(r, g.nodes[static_cast<size_t>(knee)].back()).y;
+      for (int i = 0; i < knee; ++i)
+        if (poly[first].y - canon(r, g.nodes[static_cast<size_t>(i)].back()).y < 0.2f * knee_drop)
+          g.wide_hip_arc = a[index_of(g.nodes[static_cast<size_t>(i)].back())];
+    }
+  }
   if (lowest < std::max(0.05f, kPairingFootFraction * descent) && descent >= 0.30f) {
     g.ankle = lowest_third();
     if (g.ankle >= 0) g.ankle_arc = a[index_of(g.nodes[static_cast<size_t>(g.ankle)].back())];
@@ -235,10 +251,15 @@ JointPairing pair_chains(const Rig& source, const Chain& source_chain, int sourc
   // the target knee takes the source knee (a plantigrade knee onto a reverse-jointed leg's knee, not
   // its hock). The hip stop keeps a level hip-width bone (the Trex's BackLeg) off the thigh.
   const bool knees = legs && gs.knee >= 0 && gt.knee >= 0;
+  // Legs in the wider sense on both sides, not paired as legs above (an IK paw 0.08 of height up):
+  // branch point -> hip, hip -> end, so that a level hip-width bone (the Apatosaurus's BackLeg) is
+  // not paired with a thigh (the Horse's) on the one side and its hip joint with the knee.
+  const bool hips = !legs && !limbs && gs.wide_hip_arc > 0.0f && gt.wide_hip_arc > 0.0f && source_side != 0 && target_side != 0;
   auto coordinates = [&](const ChainGeometry& g) {
     // Arms: branch point -> shoulder, shoulder -> elbow, elbow -> wrist, wrist -> end.
     if (limbs) return piecewise(g, {0.0f, g.limb_arc[0], g.limb_arc[1], g.limb_arc[2], g.total});
     if (knees) return piecewise(g, {0.0f, g.hip_arc, g.knee_arc, g.ankle_arc, g.total});
+    if (hips) return piecewise(g, {0.0f, g.wide_hip_arc, g.total});
     return normalised(g, legs);
   };
   const std::vector<float> xs = coordinates(gs), xt = coordinates(gt);
@@ -479,8 +500,14 @@ RetargetPlan compile(const Rig& source, const Rig& target, const ChainMapping& m
     if (spine >= 0) {
       const ChainPair& pair = mapping.pairs[spine];
       glm::vec3 t = target.frame.direction(world_pos(ts, target.armature.chains[pair.target_chain].joints.back()) - tp);
-      glm::vec3 s = source.frame.direction(world_pos(ss, source.armature.chains[pair.source_chain].joints.back()) -
-                                           world_pos(ss, plan.source_pelvis));
+      // A source pelvis that is a control floating above the back (the Quaternius dinosaurs' Body,
+      // 0.3-0.45 of height above their hips) says nothing about the spine's pitch: the line starts at
+      // the spine chain's first joint instead (Apatosaurus -> Horse spine 16.5 -> x deg).
+      const Chain& sc = source.armature.chains[pair.source_chain];
+      glm::vec3 from = world_pos(ss, plan.source_pelvis);
+      if (source.frame.point(from).y - source.frame.point(world_pos(ss, sc.joints.front())).y > kFloatingPelvis)
+        from = world_pos(ss, sc.joints.front());
+      glm::vec3 s = source.frame.direction(world_pos(ss, sc.joints.back()) - from);
       t.x = s.x = 0.0f;  // canonical x is left: in the sagittal plane
       if (glm::length(t) > 0.0f && glm::length(s) > 0.0f) {
         const glm::quat a = shortest_arc(glm::normalize(t), glm::normalize(s));

@@ -815,9 +815,33 @@ namespace {
 // Source contacts that slide further than this (character heights) are not planted: the source's feet
 // slide by 0.001-0.042 in cmu_01_01's contacts, KayKit's in-place Walking_A stance feet by 0.19-0.31.
 constexpr float kPlantMaxSlide = 0.1f;
+// Source contacts on a foot that leaves its own leg by more than this fraction of the rest distance
+// between them (an IK foot authored out of the leg's reach: the Apatosaurus's front feet stand still
+// for its whole Walk while its legs walk on, up to 0.2 of its height away) are not planted either:
+// the source does not stand on that foot, and holding the target's there bent its legs 20-40 deg off
+// the source's.
+constexpr float kPlantMaxDetach = 0.1f;
 // The body's shift toward planted feet fades with this half-life (seconds) while no foot is planted
 // (follow_plants; 0.1, 0.25 and 1.0 s gave the same quality table within 0.02 deg).
 constexpr float kFollowHalfLife = 0.25f;
+
+// Whether the contact's foot leaves the source joint whose chord leads to it (the leg's last joint)
+// by more than kPlantMaxDetach of their rest distance on any frame of the contact.
+bool leaves_its_leg(const RetargetPlan& plan, const DenseClip& source, const FootContact& c) {
+  int leg = -1;
+  float rest = 0.0f;
+  for (int j = 0; j < plan.target_joints && leg < 0; ++j)
+    if (plan.chord_to[j] == c.joint && plan.driver[j] >= 0) leg = plan.driver[j], rest = glm::length(plan.chord_rest[j]);
+  if (leg < 0 || rest <= 0.0f) return false;
+  auto world_position = [&](int f, int joint) {
+    glm::mat4 m(1.0f);
+    for (int j = joint; j >= 0; j = plan.source_parents[j]) m = source.frame(f)[j].matrix() * m;
+    return glm::vec3(source.ancestor_world[f] * m[3]);
+  };
+  for (int f = c.first; f <= c.last; ++f)
+    if (std::abs(glm::length(world_position(f, c.joint) - world_position(f, leg)) - rest) > kPlantMaxDetach * rest) return true;
+  return false;
+}
 
 }  // namespace
 
@@ -847,6 +871,7 @@ std::vector<glm::vec4> plant_targets(const RetargetPlan& plan, const DenseClip& 
       // A foot that slides through its contact on the source (an in-place clip's stance foot,
       // carried back under a still root) has nowhere to stay: it is not planted.
       if (c.slide > kPlantMaxSlide) continue;
+      if (leaves_its_leg(plan, source, c)) continue;
       planted.push_back({ci, &c, end, glm::vec3(0.0f), glm::vec3(0.0f)});
       std::fill(needed.begin() + c.first, needed.begin() + c.last + 1, std::uint8_t{1});
     }
