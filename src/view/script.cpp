@@ -17,7 +17,7 @@ const std::map<std::string, Arity>& verbs() {
   static const std::map<std::string, Arity> v = {
       {"set", {2, 2}},      {"weights", {1, 1}},      {"rematch", {0, 0}},       {"pair", {2, 2}},  {"clip", {1, 1}},
       {"play", {0, 0}},     {"pause", {0, 0}},        {"frame", {1, 1}},         {"advance", {1, 1}}, {"sticks", {1, 1}},
-      {"orbit", {2, 2}},    {"zoom", {1, 1}},         {"screenshot", {1, 2}},    {"save-mapping", {1, 1}},
+      {"orbit", {2, 2}},    {"zoom", {1, 1}},         {"resize", {2, 2}},         {"screenshot", {1, 2}},    {"save-mapping", {1, 1}},
       {"save-settings", {1, 1}}, {"bake", {1, 1}}, {"bake-all", {1, 1}},    {"bench", {1, 1}},         {"quit", {0, 0}}};
   return v;
 }
@@ -71,6 +71,10 @@ Result<std::vector<ScriptAction>> parse_script(const std::string& name, const st
       return fail("'" + a.args[0] + "' is not a whole number");
     if ((a.verb == "orbit" || a.verb == "zoom") && (!is_number(a.args[0], false) || (a.args.size() > 1 && !is_number(a.args[1], false))))
       return fail("takes numbers");
+    if (a.verb == "resize")
+      for (const std::string& side : a.args)
+        if (!is_number(side, true) || std::stoi(side) < 32 || std::stoi(side) > 2048)
+          return fail("takes a width and a height, 32 to 2048 pixels each");
     if (a.verb == "sticks" && a.args[0] != "on" && a.args[0] != "off") return fail("takes on or off");
     if (a.verb == "screenshot" && a.args.size() == 2 && a.args[1] != "viewport") return fail("the second argument can only be 'viewport'");
     actions.push_back(std::move(a));

@@ -14,6 +14,8 @@
 //   sticks on|off          bone sticks over the meshes
 //   orbit YAW PITCH        camera angles in degrees (yaw 0: from the front)
 //   zoom F                 camera distance factor (1: the character fits the view)
+//   resize W H             the window to W x H pixels (32 to 2048 each), as a user's drag of its
+//                          border does: the swapchain and the views are made again for that size
 //   screenshot PATH [viewport]  the window as a PNG after the next frame (viewport: the 3D views only)
 //   save-mapping PATH | save-settings PATH | bake PATH | bake-all PATH   as the buttons do
 //   bench N                draw N frames and print the frame rate

@@ -18,6 +18,7 @@
 #include <filesystem>
 #include <iostream>
 #include <optional>
+#include <thread>
 #include <vector>
 
 #include "chainshift/device.h"
@@ -65,7 +66,7 @@ struct GlfwWindow {
       throw Error("chainshift view: GLFW finds no Vulkan loader that presents to this display");
     }
     glfwWindowHint(GLFW_CLIENT_API, GLFW_NO_API);
-    glfwWindowHint(GLFW_RESIZABLE, GLFW_FALSE);
+    glfwWindowHint(GLFW_RESIZABLE, GLFW_TRUE);
     window = glfwCreateWindow(width, height, title.c_str(), nullptr, nullptr);
     if (!window) {
       glfwTerminate();
@@ -150,15 +151,10 @@ class Window {
     device_ = context_->device();
     create_swapchain();
     create_frame_objects();
-    render::RendererOptions ro;
-    ro.width = view_width_;
-    ro.height = static_cast<int>(extent_.height);
-    ro.samples = options.samples > 0 ? options.samples : context_->is_cpu_device() ? 1 : 4;
-    renderer_.emplace(render::Renderer::create(*context_, ro).take());
+    create_swapchain_objects();
     source_meshes_ = io::read_meshes(session.source()).take();
     target_meshes_ = io::read_meshes(session.target()).take();
-    source_index_ = renderer_->add_character(session.source().skeleton, source_meshes_).take();
-    target_index_ = renderer_->add_character(session.target().skeleton, target_meshes_).take();
+    create_renderer();
     source_extent_ = std::max(session.source_rig().frame.height, render::mesh_extent(source_meshes_, session.source_rig().frame));
     target_extent_ = std::max(session.target_rig().frame.height, render::mesh_extent(target_meshes_, session.target_rig().frame));
     init_imgui();
@@ -192,6 +188,28 @@ class Window {
       throw Error(options_.script + ": the window closed before the script ended");
   }
 
+  // The window's size: the swapchain, the layout and the renderer made again for it. A minimised
+  // window (a 0x0 framebuffer) waits here until it is shown again (or closed).
+  void recreate_swapchain() {
+    int w = 0, h = 0;
+    glfwGetFramebufferSize(glfw_.window, &w, &h);
+    while ((w == 0 || h == 0) && !glfwWindowShouldClose(glfw_.window)) {
+      glfwWaitEvents();
+      glfwGetFramebufferSize(glfw_.window, &w, &h);
+    }
+    if (w == 0 || h == 0) return;
+    check(vkDeviceWaitIdle(device_), "vkDeviceWaitIdle");
+    const int old_view_width = view_width_;
+    const std::uint32_t old_height = extent_.height;
+    framebuffers_.clear();
+    views_.clear();
+    rendered_.clear();
+    create_swapchain();
+    create_swapchain_objects();
+    if (view_width_ != old_view_width || extent_.height != old_height) create_renderer();
+    swapchain_stale_ = false;
+  }
+
  private:
   // ---- Setup ----
 
@@ -222,7 +240,8 @@ class Window {
     if (extent_.width == 0xFFFFFFFFu) {
       int w = 0, h = 0;
       glfwGetFramebufferSize(glfw_.window, &w, &h);
-      extent_ = {static_cast<std::uint32_t>(w), static_cast<std::uint32_t>(h)};
+      extent_ = {std::clamp(static_cast<std::uint32_t>(w), caps.minImageExtent.width, caps.maxImageExtent.width),
+                 std::clamp(static_cast<std::uint32_t>(h), caps.minImageExtent.height, caps.maxImageExtent.height)};
     }
     const VkImageUsageFlags need = VK_IMAGE_USAGE_COLOR_ATTACHMENT_BIT | VK_IMAGE_USAGE_TRANSFER_DST_BIT;
     if ((caps.supportedUsageFlags & need) != need) throw Error("chainshift view: the window's images cannot be copied to");
@@ -242,6 +261,7 @@ class Window {
     sci.compositeAlpha = VK_COMPOSITE_ALPHA_OPAQUE_BIT_KHR;
     sci.presentMode = mode;
     sci.clipped = VK_TRUE;
+    sci.oldSwapchain = swapchain_.get();  // replaced (and then destroyed) on a resize
     VkSwapchainKHR swapchain = VK_NULL_HANDLE;
     check(vkCreateSwapchainKHR(device_, &sci, nullptr, &swapchain), "vkCreateSwapchainKHR");
     swapchain_ = SwapchainHandle(device_, swapchain);
@@ -290,6 +310,41 @@ class Window {
     check(vkCreateRenderPass(device, &rpi, nullptr, &pass), "vkCreateRenderPass");
     render_pass_ = RenderPassHandle(device, pass);
 
+    acquired_ = make_semaphore();
+
+    auto cpi = vk_struct<VkCommandPoolCreateInfo>(VK_STRUCTURE_TYPE_COMMAND_POOL_CREATE_INFO);
+    cpi.flags = VK_COMMAND_POOL_CREATE_RESET_COMMAND_BUFFER_BIT;
+    cpi.queueFamilyIndex = context_->queue_family();
+    VkCommandPool pool = VK_NULL_HANDLE;
+    check(vkCreateCommandPool(device, &cpi, nullptr, &pool), "vkCreateCommandPool");
+    command_pool_ = gpu::CommandPoolHandle(device, pool);
+    auto cbi = vk_struct<VkCommandBufferAllocateInfo>(VK_STRUCTURE_TYPE_COMMAND_BUFFER_ALLOCATE_INFO);
+    cbi.commandPool = pool;
+    cbi.level = VK_COMMAND_BUFFER_LEVEL_PRIMARY;
+    cbi.commandBufferCount = 1;
+    check(vkAllocateCommandBuffers(device, &cbi, &cmd_), "vkAllocateCommandBuffers");
+    auto fci = vk_struct<VkFenceCreateInfo>(VK_STRUCTURE_TYPE_FENCE_CREATE_INFO);
+    fci.flags = VK_FENCE_CREATE_SIGNALED_BIT;
+    VkFence fence = VK_NULL_HANDLE;
+    check(vkCreateFence(device, &fci, nullptr, &fence), "vkCreateFence");
+    fence_ = gpu::FenceHandle(device, fence);
+
+    const VkDescriptorPoolSize sizes[] = {{VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER, 16}};
+    auto dpi = vk_struct<VkDescriptorPoolCreateInfo>(VK_STRUCTURE_TYPE_DESCRIPTOR_POOL_CREATE_INFO);
+    dpi.flags = VK_DESCRIPTOR_POOL_CREATE_FREE_DESCRIPTOR_SET_BIT;
+    dpi.maxSets = 16;
+    dpi.poolSizeCount = 1;
+    dpi.pPoolSizes = sizes;
+    VkDescriptorPool dp = VK_NULL_HANDLE;
+    check(vkCreateDescriptorPool(device, &dpi, nullptr, &dp), "vkCreateDescriptorPool");
+    descriptor_pool_ = gpu::DescriptorPoolHandle(device, dp);
+  }
+
+  // What depends on the swapchain's images and size: views, framebuffers, semaphores, the staging
+  // and read-back buffers.
+  void create_swapchain_objects() {
+    VkDevice device = device_;
+    VkRenderPass pass = render_pass_.get();
     for (VkImage image : images_) {
       auto ivi = vk_struct<VkImageViewCreateInfo>(VK_STRUCTURE_TYPE_IMAGE_VIEW_CREATE_INFO);
       ivi.image = image;
@@ -311,24 +366,6 @@ class Window {
       framebuffers_.emplace_back(device, fb);
       rendered_.push_back(make_semaphore());
     }
-    acquired_ = make_semaphore();
-
-    auto cpi = vk_struct<VkCommandPoolCreateInfo>(VK_STRUCTURE_TYPE_COMMAND_POOL_CREATE_INFO);
-    cpi.flags = VK_COMMAND_POOL_CREATE_RESET_COMMAND_BUFFER_BIT;
-    cpi.queueFamilyIndex = context_->queue_family();
-    VkCommandPool pool = VK_NULL_HANDLE;
-    check(vkCreateCommandPool(device, &cpi, nullptr, &pool), "vkCreateCommandPool");
-    command_pool_ = gpu::CommandPoolHandle(device, pool);
-    auto cbi = vk_struct<VkCommandBufferAllocateInfo>(VK_STRUCTURE_TYPE_COMMAND_BUFFER_ALLOCATE_INFO);
-    cbi.commandPool = pool;
-    cbi.level = VK_COMMAND_BUFFER_LEVEL_PRIMARY;
-    cbi.commandBufferCount = 1;
-    check(vkAllocateCommandBuffers(device, &cbi, &cmd_), "vkAllocateCommandBuffers");
-    auto fci = vk_struct<VkFenceCreateInfo>(VK_STRUCTURE_TYPE_FENCE_CREATE_INFO);
-    fci.flags = VK_FENCE_CREATE_SIGNALED_BIT;
-    VkFence fence = VK_NULL_HANDLE;
-    check(vkCreateFence(device, &fci, nullptr, &fence), "vkCreateFence");
-    fence_ = gpu::FenceHandle(device, fence);
 
     const VkDeviceSize bytes = static_cast<VkDeviceSize>(extent_.width) * extent_.height * 4;
     staging_ = gpu::MappedBuffer(device, context_->memory_properties(), context_->properties().limits, bytes, VK_BUFFER_USAGE_TRANSFER_SRC_BIT, false);
@@ -336,16 +373,19 @@ class Window {
     // The panel's part of the window, under the panel: a flat grey.
     auto* pixels = static_cast<std::uint8_t*>(staging_.data());
     for (VkDeviceSize i = 0; i < bytes; i += 4) pixels[i] = pixels[i + 1] = pixels[i + 2] = 40, pixels[i + 3] = 255;
+  }
 
-    const VkDescriptorPoolSize sizes[] = {{VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER, 16}};
-    auto dpi = vk_struct<VkDescriptorPoolCreateInfo>(VK_STRUCTURE_TYPE_DESCRIPTOR_POOL_CREATE_INFO);
-    dpi.flags = VK_DESCRIPTOR_POOL_CREATE_FREE_DESCRIPTOR_SET_BIT;
-    dpi.maxSets = 16;
-    dpi.poolSizeCount = 1;
-    dpi.pPoolSizes = sizes;
-    VkDescriptorPool dp = VK_NULL_HANDLE;
-    check(vkCreateDescriptorPool(device, &dpi, nullptr, &dp), "vkCreateDescriptorPool");
-    descriptor_pool_ = gpu::DescriptorPoolHandle(device, dp);
+  // The renderer for the current view size, with both characters and their current clips.
+  void create_renderer() {
+    renderer_.reset();
+    render::RendererOptions ro;
+    ro.width = view_width_;
+    ro.height = static_cast<int>(extent_.height);
+    ro.samples = options_.samples > 0 ? options_.samples : context_->is_cpu_device() ? 1 : 4;
+    renderer_.emplace(render::Renderer::create(*context_, ro).take());
+    source_index_ = renderer_->add_character(session_.source().skeleton, source_meshes_).take();
+    target_index_ = renderer_->add_character(session_.target().skeleton, target_meshes_).take();
+    if (session_.revision() > 0) upload_poses();
   }
 
   SemaphoreHandle make_semaphore() {
@@ -417,17 +457,24 @@ class Window {
       return;
     }
     controls_.retarget_ms = std::chrono::duration<double, std::milli>(Clock::now() - start).count();
+    upload_poses();
+    const ClipWork& work = session_.work();
+    const DenseClip& result = session_.result();
+    source_world_ = world_transforms(session_.source().skeleton, work.frames);
+    target_world_ = world_transforms(session_.target().skeleton, result);
+    planted_.clear();
+    if (plants(work.plan, work.contacts)) planted_ = plant_targets(work.plan, work.frames, work.contacts);
+    controls_.frame = std::clamp(controls_.frame, 0, std::max(0, result.frames - 1));
+  }
+
+  // Both characters' frames of the session's retarget into the renderer's pose slots.
+  void upload_poses() {
     const ClipWork& work = session_.work();
     const DenseClip& result = session_.result();
     renderer_->reserve_poses(source_index_, work.frames.frames).take();
     renderer_->upload_clip(source_index_, work.frames).take();
     renderer_->reserve_poses(target_index_, result.frames).take();
     renderer_->upload_clip(target_index_, result).take();
-    source_world_ = world_transforms(session_.source().skeleton, work.frames);
-    target_world_ = world_transforms(session_.target().skeleton, result);
-    planted_.clear();
-    if (plants(work.plan, work.contacts)) planted_ = plant_targets(work.plan, work.frames, work.contacts);
-    controls_.frame = std::clamp(controls_.frame, 0, std::max(0, result.frames - 1));
   }
 
   int frames() const { return session_.result().frames; }
@@ -533,6 +580,12 @@ class Window {
   }
 
   void frame() {
+    int w = 0, h = 0;
+    glfwGetFramebufferSize(glfw_.window, &w, &h);
+    if (swapchain_stale_ || static_cast<std::uint32_t>(w) != extent_.width || static_cast<std::uint32_t>(h) != extent_.height) {
+      recreate_swapchain();
+      if (swapchain_stale_) return;  // closed while minimised
+    }
     const auto frame_start = Clock::now();
     ImGui_ImplVulkan_NewFrame();
     ImGui_ImplGlfw_NewFrame();
@@ -568,7 +621,7 @@ class Window {
     copy_view(renderer_->render(target.scene).take(), view_width_);
     render_ms_ += std::chrono::duration<double, std::milli>(Clock::now() - render_start).count();
     const auto present_start = Clock::now();
-    present(ImGui::GetDrawData());
+    if (!present(ImGui::GetDrawData())) return;  // the swapchain went out of date: made again next frame
     present_ms_ += std::chrono::duration<double, std::milli>(Clock::now() - present_start).count();
     controls_.frame_ms = std::chrono::duration<double, std::milli>(Clock::now() - frame_start).count();
     ++drawn_;
@@ -585,11 +638,17 @@ class Window {
     if (!options_.script.empty()) throw s.error();
   }
 
-  void present(ImDrawData* draw_data) {
+  // False when the swapchain no longer fits the window (nothing drawn; it is made again).
+  bool present(ImDrawData* draw_data) {
     VkDevice device = device_;
     std::uint32_t index = 0;
     const VkResult acquired = vkAcquireNextImageKHR(device, swapchain_.get(), UINT64_MAX, acquired_.get(), VK_NULL_HANDLE, &index);
-    if (acquired != VK_SUCCESS && acquired != VK_SUBOPTIMAL_KHR) check(acquired, "vkAcquireNextImageKHR");
+    if (acquired == VK_ERROR_OUT_OF_DATE_KHR) {
+      swapchain_stale_ = true;
+      return false;
+    }
+    if (acquired == VK_SUBOPTIMAL_KHR) swapchain_stale_ = true;  // this frame still presents
+    else check(acquired, "vkAcquireNextImageKHR");
     const bool screenshot = !screenshot_path_.empty();
     begin_commands();
     VkImageMemoryBarrier to_copy = vk_struct<VkImageMemoryBarrier>(VK_STRUCTURE_TYPE_IMAGE_MEMORY_BARRIER);
@@ -655,10 +714,12 @@ class Window {
     pi.pSwapchains = &swapchain;
     pi.pImageIndices = &index;
     const VkResult presented = vkQueuePresentKHR(context_->queue(), &pi);
-    if (presented != VK_SUCCESS && presented != VK_SUBOPTIMAL_KHR) check(presented, "vkQueuePresentKHR");
+    if (presented == VK_ERROR_OUT_OF_DATE_KHR || presented == VK_SUBOPTIMAL_KHR) swapchain_stale_ = true;
+    else check(presented, "vkQueuePresentKHR");
     // One frame in flight: the staging buffer is written again for the next one.
     wait_fence();
     if (screenshot) write_screenshot();
+    return true;
   }
 
   void write_screenshot() {
@@ -741,6 +802,8 @@ class Window {
         controls_.pitch = std::stof(a.args[1]);
       } else if (v == "zoom") {
         controls_.zoom = std::stof(a.args[0]);
+      } else if (v == "resize") {
+        resize_to(std::stoi(a.args[0]), std::stoi(a.args[1]), a);
       } else if (v == "screenshot") {
         if (!can_screenshot_) fail(Error("this window's images cannot be read back"));
         screenshot_path_ = a.args[0];
@@ -769,6 +832,23 @@ class Window {
     if (next_action_ >= script_.size() && frames_left_ == 0 && screenshot_path_.empty() && bench_frames_ == 0) quit_ = true;
   }
 
+  // `resize W H`: the window asked for that size; the swapchain is made again once the window has it.
+  void resize_to(int width, int height, const ScriptAction& a) {
+    glfwSetWindowSize(glfw_.window, width, height);
+    const auto asked = Clock::now();
+    int w = 0, h = 0;
+    for (;;) {
+      glfwPollEvents();
+      glfwGetFramebufferSize(glfw_.window, &w, &h);
+      if (w == width && h == height) break;
+      if (Clock::now() - asked > std::chrono::seconds(5))
+        throw Error(options_.script + ":" + std::to_string(a.line) + ": resize: asked for " + std::to_string(width) + "x" +
+                    std::to_string(height) + ", the window stays " + std::to_string(w) + "x" + std::to_string(h));
+      std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    }
+    recreate_swapchain();
+  }
+
   Session& session_;
   WindowOptions options_;
   GlfwWindow glfw_;
@@ -777,6 +857,7 @@ class Window {
   VkDevice device_ = VK_NULL_HANDLE;
   VkSurfaceFormatKHR format_{};
   bool bgra_ = false, can_screenshot_ = false;
+  bool swapchain_stale_ = false;  // out of date or suboptimal: made again before the next frame
   VkExtent2D extent_{};
   int panel_width_ = 0, view_width_ = 0;
   SwapchainHandle swapchain_;

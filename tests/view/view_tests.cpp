@@ -167,6 +167,40 @@ TEST_F(View, ScriptChangesSettingsTakesScreenshotsAndSavesFiles) {
   EXPECT_FALSE(mapping["pairs"].empty());
 }
 
+// The window resized (as a drag of its border does): the swapchain is made again, the views are laid
+// out from the new size (the panel 30 % of the width, 260 to 420 pixels, the views share the rest),
+// and the frames drawn after it are that size, with the validation layer silent.
+TEST_F(View, ResizedWindowDrawsAtTheNewSize) {
+  const std::string large = dir_.file("large.png"), views = dir_.file("views.png"), small = dir_.file("small.png");
+  ASSERT_NO_FATAL_FAILURE(run_script("advance 1\n"
+                                     "resize 800 450\n"
+                                     "advance 2\n"
+                                     "screenshot " + large + "\n"
+                                     "screenshot " + views + " viewport\n"
+                                     "resize 480 300\n"
+                                     "advance 1\n"
+                                     "screenshot " + small + "\n"
+                                     "quit\n"));
+  const render::Image a = render::read_png(large).take();
+  EXPECT_EQ(a.width, 800);
+  EXPECT_EQ(a.height, 450);
+  const render::Image v = render::read_png(views).take();
+  EXPECT_EQ(v.width, 540);  // two views of (800 - 260) / 2
+  EXPECT_EQ(v.height, 450);
+  const render::Image b = render::read_png(small).take();
+  EXPECT_EQ(b.width, 480);
+  EXPECT_EQ(b.height, 300);
+  // Each view is drawn at its new place: the renderer's background in the top right corner of
+  // both, the panel's grey right of them.
+  const glm::u8vec4 background = a.at(267, 2);
+  EXPECT_EQ(a.at(537, 2), background);
+  EXPECT_EQ(b.at(107, 2), background);
+  EXPECT_EQ(b.at(217, 2), background);
+  EXPECT_EQ(background, glm::u8vec4(247, 248, 250, 255));
+  EXPECT_NE(a.at(545, 445), background);
+  EXPECT_NE(b.at(225, 295), background);
+}
+
 // The window's retarget after edits of the mapping, the weights and per-chain settings, baked from
 // the window, is what `retarget` writes with the files the window saved: the same bytes.
 TEST_F(View, BakeIsByteForByteWhatRetargetWritesWithTheSavedFiles) {
@@ -226,7 +260,8 @@ TEST(ViewScript, BadScriptsFailBeforeAWindowOpensNamingTheLine) {
   const std::vector<Case> cases = {{"advance 2\nfly away\n", ":2: unknown action 'fly'"},
                                    {"frame ten\n", ":1: frame: 'ten' is not a whole number"},
                                    {"set /defaults/d\n", ":1: set: needs a JSON pointer and a value"},
-                                   {"sticks maybe\n", ":1: sticks: takes on or off"}};
+                                   {"sticks maybe\n", ":1: sticks: takes on or off"},
+                                   {"advance 1\nresize 800 10\n", ":2: resize: takes a width and a height, 32 to 2048 pixels each"}};
   for (const Case& c : cases) {
     const std::string file = write_text(dir, "bad.txt", c.script);
     const ProcessRun r = run(dir, {"view", data_path(kSource), data_path(kTarget), "--script", file}, false);
