@@ -55,6 +55,10 @@ if(CHAINSHIFT_BUILD_TESTS)
   target_compile_definitions(view_tests PRIVATE CHAINSHIFT_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/tests/data"
     CHAINSHIFT_EXE="$<TARGET_FILE:chainshift>" CHAINSHIFT_XVFB_RUN="${CHAINSHIFT_XVFB_RUN}")
   add_dependencies(view_tests chainshift)
+  # The Session (src/view/session.cpp, which knows no window) is tested in-process, without a display.
+  target_sources(view_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src/view/session.cpp ${CMAKE_CURRENT_SOURCE_DIR}/src/cli/common.cpp)
+  target_include_directories(view_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src/view ${CMAKE_CURRENT_SOURCE_DIR}/src/cli)
+  target_link_libraries(view_tests PRIVATE CLI11::CLI11)
   # The environment of render_tests (cmake/render.cmake), for the command the tests run.
   set(CHAINSHIFT_VIEW_TEST_ENV "XDG_RUNTIME_DIR=${CMAKE_CURRENT_BINARY_DIR}/xdg_runtime")
   if(CHAINSHIFT_SANITIZE)

@@ -50,6 +50,46 @@ bool chain_controls(ChainSettings& c) {
   return changed;
 }
 
+// Drag-and-drop in the mapping table: the payload is a PairDrag.
+constexpr const char* kPairPayload = "chainshift.pair";
+
+void pair_drag_source(const PairDrag& drag, const char* label) {
+  if (!ImGui::BeginDragDropSource()) return;
+  ImGui::SetDragDropPayload(kPairPayload, &drag, sizeof(drag));
+  ImGui::TextUnformatted(label);
+  ImGui::EndDragDropSource();
+}
+
+// The last item as a drop target for target chain `onto_target` (-1: the "unpaired" zone).
+void pair_drop_target(Session& session, int onto_target, PanelResult& r) {
+  if (!ImGui::BeginDragDropTarget()) return;
+  if (const ImGuiPayload* payload = ImGui::AcceptDragDropPayload(kPairPayload)) {
+    PairDrag drag;
+    std::memcpy(&drag, payload->Data, sizeof(drag));
+    if (session.drop_pair(drag, onto_target)) r.retarget = true;
+  }
+  ImGui::EndDragDropTarget();
+}
+
+// The source chains as chips to drag onto a target chain's row, and the "unpaired" chip: dragged
+// onto a row it clears that pair; a row dropped on it is cleared.
+void source_chips(Session& session, PanelResult& r) {
+  const auto& chains = session.source_rig().armature.chains;
+  const ImGuiStyle& style = ImGui::GetStyle();
+  const float right = ImGui::GetWindowPos().x + ImGui::GetWindowContentRegionMax().x;
+  ImGui::TextDisabled("drag a source chain onto a row:");
+  for (int c = -1; c < static_cast<int>(chains.size()); ++c) {
+    const char* label = c < 0 ? "(unpaired)" : chains[static_cast<size_t>(c)].name.c_str();
+    const float width = ImGui::CalcTextSize(label).x + 2.0f * style.FramePadding.x;
+    if (c >= 0 && ImGui::GetItemRectMax().x + style.ItemSpacing.x + width < right) ImGui::SameLine();
+    ImGui::PushID(c);
+    ImGui::SmallButton(label);
+    ImGui::PopID();
+    pair_drag_source(PairDrag{c, -1}, label);
+    if (c < 0) pair_drop_target(session, -1, r);
+  }
+}
+
 void matching_section(Session& session, ViewControls& controls, PanelResult& r) {
   MatchWeights& w = session.weights;
   bool weights = false;
@@ -69,6 +109,7 @@ void matching_section(Session& session, ViewControls& controls, PanelResult& r) 
   const Rig& s = session.source_rig();
   const Rig& t = session.target_rig();
   const RetargetPlan& plan = session.work().plan;
+  source_chips(session, r);
   const ImGuiTableFlags flags = ImGuiTableFlags_Borders | ImGuiTableFlags_RowBg | ImGuiTableFlags_ScrollY | ImGuiTableFlags_SizingFixedFit;
   if (!ImGui::BeginTable("pairs", 5, flags, ImVec2(0.0f, 260.0f))) return;
   ImGui::TableSetupScrollFreeze(0, 1);
@@ -85,10 +126,13 @@ void matching_section(Session& session, ViewControls& controls, PanelResult& r) 
     const bool low = p.source_chain >= 0 && p.confidence < controls.low_confidence;
     if (low) ImGui::TableSetBgColor(ImGuiTableBgTarget_RowBg0, p.confidence < 0 ? IM_COL32(150, 40, 40, 200) : IM_COL32(130, 100, 20, 200));
     ImGui::TableNextColumn();
-    ImGui::TextUnformatted(name.c_str());
+    const char* current = p.source_chain >= 0 ? s.armature.chains[static_cast<size_t>(p.source_chain)].name.c_str() : "-";
+    // The whole row takes drops; dragged by its name, it carries its source chain.
+    ImGui::Selectable(name.c_str(), false, ImGuiSelectableFlags_SpanAllColumns | ImGuiSelectableFlags_AllowItemOverlap);
+    pair_drag_source(PairDrag{p.source_chain, p.target_chain}, current);
+    pair_drop_target(session, p.target_chain, r);
     ImGui::TableNextColumn();
     ImGui::SetNextItemWidth(-1.0f);
-    const char* current = p.source_chain >= 0 ? s.armature.chains[static_cast<size_t>(p.source_chain)].name.c_str() : "-";
     if (ImGui::BeginCombo("##source", current)) {
       if (ImGui::Selectable("-", p.source_chain < 0)) session.set_pair(p.target_chain, -1), r.retarget = true;
       for (size_t c = 0; c < s.armature.chains.size(); ++c)

@@ -1,5 +1,5 @@
 // chainshift view's control panel (Dear ImGui): playback, camera, matching (weights, the pair table
-// with confidences, pick-list edits), IK and scaling per chain, root motion, save and bake. It edits
+// with confidences, pick-list and drag-and-drop edits), IK and scaling per chain, root motion, save and bake. It edits
 // the Session's structures directly and says what changed; the window re-runs the retarget on the
 // next frame.
 #pragma once

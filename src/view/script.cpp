@@ -15,7 +15,7 @@ struct Arity {
 
 const std::map<std::string, Arity>& verbs() {
   static const std::map<std::string, Arity> v = {
-      {"set", {2, 2}},      {"weights", {1, 1}},      {"rematch", {0, 0}},       {"pair", {2, 2}},  {"clip", {1, 1}},
+      {"set", {2, 2}},      {"weights", {1, 1}},      {"rematch", {0, 0}},       {"pair", {2, 2}},  {"drop", {2, 2}}, {"drop-row", {2, 2}},  {"clip", {1, 1}},
       {"play", {0, 0}},     {"pause", {0, 0}},        {"frame", {1, 1}},         {"advance", {1, 1}}, {"sticks", {1, 1}},
       {"orbit", {2, 2}},    {"zoom", {1, 1}},         {"resize", {2, 2}},         {"screenshot", {1, 2}},    {"save-mapping", {1, 1}},
       {"save-settings", {1, 1}}, {"bake", {1, 1}}, {"bake-all", {1, 1}},    {"bench", {1, 1}},         {"quit", {0, 0}}};

@@ -6,7 +6,11 @@
 //                          set /chains/leg.L/ik "off", set /root_motion/in_place true
 //   weights W              match weights as --weights takes them (root=..,end=..,...), then re-match
 //   rematch                the mapping from the current weights
-//   pair TARGET SOURCE     target chain TARGET takes source chain SOURCE (- for none)
+//   pair TARGET SOURCE     target chain TARGET takes source chain SOURCE (- for none): the pick-list
+//   drop SOURCE TARGET     the drag-and-drop of source chain SOURCE's chip (- the "unpaired" chip)
+//                          onto target chain TARGET's row in the mapping table
+//   drop-row FROM ONTO     the drag of row FROM (it carries its source chain) onto row ONTO, or
+//                          onto the "unpaired" chip (ONTO: unpaired), which clears row FROM
 //   clip NAME              the source clip to play
 //   play | pause           playback (in a script each drawn frame is the next clip frame)
 //   frame N                scrub to clip frame N

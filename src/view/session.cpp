@@ -40,6 +40,16 @@ void Session::set_pair(int target_chain, int source_chain) {
   p.confidence = n > 1 ? p.score - best_other : p.score;
 }
 
+bool Session::drop_pair(const PairDrag& drag, int onto_target) {
+  if (onto_target >= 0) {
+    set_pair(onto_target, drag.source_chain);
+    return true;
+  }
+  if (drag.from_target < 0) return false;
+  set_pair(drag.from_target, -1);
+  return true;
+}
+
 Status Session::set_setting(const std::string& pointer, const std::string& value) {
   try {
     nlohmann::json doc = nlohmann::json::parse(io::settings_to_json(settings));

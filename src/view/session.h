@@ -19,6 +19,13 @@
 
 namespace chainshift::view {
 
+// What a drag in the mapping table carries: a source chain (-1: the "unpaired" chip) and the target
+// chain whose row it was dragged from (-1: from the list of source chains).
+struct PairDrag {
+  int source_chain = -1;
+  int from_target = -1;
+};
+
 struct SessionFiles {
   std::string source, target;  // as given on the command line (they name the characters in saved mappings)
   std::string mapping, settings;  // the files read at start (may be empty)
@@ -47,6 +54,11 @@ class Session {
   // Target chain `target_chain` takes `source_chain` (-1: none), its score and confidence as
   // match_chains scores them (confidence: the score minus the best of any other source chain).
   void set_pair(int target_chain, int source_chain);
+  // A drop in the mapping table, through set_pair, so it is the pick-list's edit: onto target chain
+  // `onto_target`'s row, that chain takes the dragged source chain (the "unpaired" chip: none);
+  // onto the "unpaired" zone (onto_target -1), the row the drag came from is left unpaired. False
+  // (nothing changes) for a drop that edits nothing: a chain from the list onto the zone.
+  bool drop_pair(const PairDrag& drag, int onto_target);
   // A settings key by its JSON pointer into the settings document (settings_to_json), e.g.
   // "/defaults/d" or "/chains/leg.L/ik", to `value` (JSON text: 0.5, "ccd", true); read back
   // through the settings reader, so its checks and messages apply. Errors: a bad pointer or value.

@@ -781,6 +781,13 @@ class Window {
       } else if (v == "pair") {
         session_.set_pair(find_chain(session_.target_rig(), a.args[0], a), find_chain(session_.source_rig(), a.args[1], a));
         changed = true;
+      } else if (v == "drop") {  // a source chain's chip (- the "unpaired" chip) onto a row
+        changed |= session_.drop_pair({find_chain(session_.source_rig(), a.args[0], a), -1}, find_chain(session_.target_rig(), a.args[1], a));
+      } else if (v == "drop-row") {  // a row (its source chain) onto another row, or onto "unpaired"
+        const int from = find_chain(session_.target_rig(), a.args[0], a);
+        if (from < 0) fail(Error("takes the target chain whose row is dragged"));
+        const int source = session_.mapping.pairs.at(static_cast<size_t>(from)).source_chain;
+        changed |= session_.drop_pair({source, from}, a.args[1] == "unpaired" ? -1 : find_chain(session_.target_rig(), a.args[1], a));
       } else if (v == "clip") {
         int found = -1;
         for (size_t c = 0; c < session_.source().clips.size(); ++c)

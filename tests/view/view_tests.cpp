@@ -235,6 +235,34 @@ TEST_F(View, BakeIsByteForByteWhatRetargetWritesWithTheSavedFiles) {
   }
 }
 
+// The mapping table's drag-and-drop (the script's drop and drop-row) saves the mapping file the
+// pick-list's edits (pair) save, byte for byte.
+TEST_F(View, DragAndDropSavesTheMappingThePickListSaves) {
+  const std::string picked = dir_.file("picked.json"), dropped = dir_.file("dropped.json");
+  ASSERT_NO_FATAL_FAILURE(run_script("pair shoulder.L Skeleton_arm_joint_R\n"
+                                     "pair palm.01.L Skeleton_arm_joint_L__4_\n"
+                                     "pair thigh.L -\n"
+                                     "pair spine -\n"
+                                     "pair toe.R leg_joint_R_1\n"
+                                     "advance 1\n"
+                                     "save-mapping " + picked + "\n"));
+  ASSERT_NO_FATAL_FAILURE(run_script("drop Skeleton_arm_joint_R shoulder.L\n"
+                                     "drop Skeleton_arm_joint_L__4_ palm.01.L\n"
+                                     "drop - thigh.L\n"
+                                     "drop-row spine unpaired\n"
+                                     "drop-row thigh.R toe.R\n"
+                                     "advance 1\n"
+                                     "save-mapping " + dropped + "\n"));
+  const std::string a = slurp(picked), b = slurp(dropped);
+  EXPECT_GT(a.size(), 100u);
+  EXPECT_EQ(a, b);
+  const nlohmann::json saved = nlohmann::json::parse(b);
+  int cleared = 0;
+  for (const auto& pair : saved["pairs"])
+    if (pair["target_chain"] == "thigh.L" || pair["target_chain"] == "spine") cleared += pair["source_chain"].is_null() ? 1 : 0;
+  EXPECT_EQ(cleared, 2);
+}
+
 // Every clip baked from the window (bake-all: RobotExpressive's 14) is what `retarget --all-clips`
 // writes with the saved files.
 TEST_F(View, BakeAllIsWhatRetargetAllClipsWrites) {
@@ -261,6 +289,7 @@ TEST(ViewScript, BadScriptsFailBeforeAWindowOpensNamingTheLine) {
                                    {"frame ten\n", ":1: frame: 'ten' is not a whole number"},
                                    {"set /defaults/d\n", ":1: set: needs a JSON pointer and a value"},
                                    {"sticks maybe\n", ":1: sticks: takes on or off"},
+                                   {"drop-row\n", ":1: drop-row: takes 2 argument(s)"},
                                    {"advance 1\nresize 800 10\n", ":2: resize: takes a width and a height, 32 to 2048 pixels each"}};
   for (const Case& c : cases) {
     const std::string file = write_text(dir, "bad.txt", c.script);
