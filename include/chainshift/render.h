@@ -96,6 +96,10 @@ struct RendererOptions {
   int width = 512, height = 512;
   int samples = 4;  // MSAA samples (1, 2, 4, 8); lowered to what the device supports
   glm::vec3 background{0.93f, 0.94f, 0.96f};  // linear RGB
+  // The picture's format: VK_FORMAT_R8G8B8A8_SRGB, or VK_FORMAT_B8G8R8A8_SRGB for a window whose
+  // swapchain images are BGRA (record() and a copy of picture() into them). render() returns RGBA
+  // either way.
+  VkFormat format = VK_FORMAT_R8G8B8A8_SRGB;
 };
 
 // What to draw of one character in a scene.
@@ -153,6 +157,16 @@ class Renderer {
   // same submission. Errors: an unknown character or pose slot, a character drawn twice, a Vulkan
   // failure (or the Error record_before returns).
   Result<Image> render(const Scene& scene, const std::function<Status(VkCommandBuffer)>& record_before = {});
+
+  // For a window that composes its frame on the device: records what render() draws (the palette
+  // pass and the render pass) into `cmd`, which the caller submits; nothing is read back. After
+  // those commands picture() holds the image (width x height, RendererOptions::format, layout
+  // VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL, its writes made visible to transfer reads by the render
+  // pass), for the caller to copy in the same command buffer. The grid's vertices are written from
+  // the host: every earlier submission of this renderer's commands must have completed. Errors: as
+  // render() (nothing is recorded).
+  Status record(const Scene& scene, VkCommandBuffer cmd);
+  VkImage picture() const;
 
   int width() const;
   int height() const;

@@ -61,9 +61,19 @@ extern "C" VKAPI_ATTR void VKAPI_CALL vkCmdBindVertexBuffers(VkCommandBuffer com
   if (fn) fn(commandBuffer, firstBinding, bindingCount, pBuffers, pOffsets);
 }
 
+extern "C" VKAPI_ATTR void VKAPI_CALL vkCmdClearAttachments(VkCommandBuffer commandBuffer, uint32_t attachmentCount, const VkClearAttachment* pAttachments, uint32_t rectCount, const VkClearRect* pRects) {
+  static const auto fn = reinterpret_cast<PFN_vkCmdClearAttachments>(chainshift::gpu::vulkan_symbol("vkCmdClearAttachments"));
+  if (fn) fn(commandBuffer, attachmentCount, pAttachments, rectCount, pRects);
+}
+
 extern "C" VKAPI_ATTR void VKAPI_CALL vkCmdCopyBufferToImage(VkCommandBuffer commandBuffer, VkBuffer srcBuffer, VkImage dstImage, VkImageLayout dstImageLayout, uint32_t regionCount, const VkBufferImageCopy* pRegions) {
   static const auto fn = reinterpret_cast<PFN_vkCmdCopyBufferToImage>(chainshift::gpu::vulkan_symbol("vkCmdCopyBufferToImage"));
   if (fn) fn(commandBuffer, srcBuffer, dstImage, dstImageLayout, regionCount, pRegions);
+}
+
+extern "C" VKAPI_ATTR void VKAPI_CALL vkCmdCopyImage(VkCommandBuffer commandBuffer, VkImage srcImage, VkImageLayout srcImageLayout, VkImage dstImage, VkImageLayout dstImageLayout, uint32_t regionCount, const VkImageCopy* pRegions) {
+  static const auto fn = reinterpret_cast<PFN_vkCmdCopyImage>(chainshift::gpu::vulkan_symbol("vkCmdCopyImage"));
+  if (fn) fn(commandBuffer, srcImage, srcImageLayout, dstImage, dstImageLayout, regionCount, pRegions);
 }
 
 extern "C" VKAPI_ATTR void VKAPI_CALL vkCmdCopyImageToBuffer(VkCommandBuffer commandBuffer, VkImage srcImage, VkImageLayout srcImageLayout, VkBuffer dstBuffer, uint32_t regionCount, const VkBufferImageCopy* pRegions) {

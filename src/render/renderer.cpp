@@ -360,7 +360,7 @@ struct Renderer::Impl {
     VkFormatProperties props;
     vkGetPhysicalDeviceFormatProperties(physical, VK_FORMAT_D32_SFLOAT, &props);
     if (!(props.optimalTilingFeatures & VK_FORMAT_FEATURE_DEPTH_STENCIL_ATTACHMENT_BIT)) depth_format = VK_FORMAT_D16_UNORM;
-    const VkFormat color = VK_FORMAT_R8G8B8A8_SRGB;
+    const VkFormat color = options.format;
     const bool msaa = samples != VK_SAMPLE_COUNT_1_BIT;
     resolved = image(color, VK_IMAGE_USAGE_COLOR_ATTACHMENT_BIT | VK_IMAGE_USAGE_TRANSFER_SRC_BIT, VK_SAMPLE_COUNT_1_BIT,
                      VK_IMAGE_ASPECT_COLOR_BIT, options.width, options.height);
@@ -543,6 +543,8 @@ int Renderer::samples() const { return static_cast<int>(impl_->samples); }
 
 Result<Renderer> Renderer::create(gpu::Context& context, const RendererOptions& options) {
   try {
+    if (options.format != VK_FORMAT_R8G8B8A8_SRGB && options.format != VK_FORMAT_B8G8R8A8_SRGB)
+      return Error("render: the picture's format must be VK_FORMAT_R8G8B8A8_SRGB or VK_FORMAT_B8G8R8A8_SRGB", ErrorCode::kInvalidArgument);
     if (options.width <= 0 || options.height <= 0 || options.width > 8192 || options.height > 8192)
       return Error("render: image size " + std::to_string(options.width) + "x" + std::to_string(options.height) +
                        " out of range (1..8192)", ErrorCode::kInvalidArgument);
@@ -755,47 +757,133 @@ gpu::HostOutput Renderer::pose_output(int character) const {
   return {c.poses.buffer(), 0, c.poses.size()};
 }
 
+namespace {
+
+// The scene's draws name known characters and pose slots, each character once.
+Status check_scene(Renderer::Impl& r, const Scene& scene) {
+  std::vector<char> drawn(r.characters.size(), 0);
+  for (const CharacterDraw& d : scene.draws) {
+    const CharacterData& c = r.character(d.character);
+    if (d.pose < 0 || d.pose >= c.pose_slots)
+      return Error("render: pose slot " + std::to_string(d.pose) + " of character " + std::to_string(d.character) +
+                       " out of range (" + std::to_string(c.pose_slots) + " slots)",
+                   ErrorCode::kInvalidArgument);
+    if (drawn[d.character]++)
+      return Error("render: character " + std::to_string(d.character) + " drawn twice in one scene",
+                   ErrorCode::kInvalidArgument);
+  }
+  return ok_status();
+}
+
+// What render() draws, recorded into `cmd`: the grid's vertices written from the host, the palette
+// pass, the render pass (the picture left in the resolved image, TRANSFER_SRC_OPTIMAL).
+void record_scene(Renderer::Impl& r, const Scene& scene, VkCommandBuffer cmd) {
+  const float w = static_cast<float>(r.options.width), h = static_cast<float>(r.options.height);
+  const glm::mat4 view_proj = scene.camera.view_projection(w / h);
+
+  // The grid: lines along two axes of the floor plane, fading out towards its edges.
+  std::vector<GridVertex> grid;
+  if (scene.grid_spacing > 0.0f && scene.grid_lines > 1) {
+    const glm::vec3 up = glm::normalize(scene.grid_up);
+    const glm::vec3 any = std::abs(up.x) < 0.9f ? glm::vec3(1, 0, 0) : glm::vec3(0, 0, 1);
+    const glm::vec3 a = glm::normalize(glm::cross(up, any)), b = glm::cross(a, up);
+    // Lines on multiples of the spacing (a grid that stays put while the character walks).
+    const float ua = std::round(glm::dot(scene.grid_center, a) / scene.grid_spacing) * scene.grid_spacing;
+    const float ub = std::round(glm::dot(scene.grid_center, b) / scene.grid_spacing) * scene.grid_spacing;
+    const glm::vec3 center =
+        scene.grid_center - a * (glm::dot(scene.grid_center, a) - ua) - b * (glm::dot(scene.grid_center, b) - ub);
+    const int half = scene.grid_lines / 2;
+    const float extent = static_cast<float>(half) * scene.grid_spacing;
+    for (int i = -half; i <= half; ++i) {
+      const float fade = 1.0f - 0.8f * static_cast<float>(std::abs(i)) / static_cast<float>(std::max(half, 1));
+      const glm::vec4 color =
+          i == 0 ? glm::vec4(0.35f, 0.37f, 0.42f, 1) : glm::vec4(glm::mix(glm::vec3(0.9f), glm::vec3(0.55f), fade), 1);
+      const float o = static_cast<float>(i) * scene.grid_spacing;
+      grid.push_back({center + a * o - b * extent, color});
+      grid.push_back({center + a * o + b * extent, color});
+      grid.push_back({center + b * o - a * extent, color});
+      grid.push_back({center + b * o + a * extent, color});
+    }
+    if (!r.grid || r.grid.size() < grid.size() * sizeof(GridVertex))
+      r.grid = r.buffer(grid.size() * sizeof(GridVertex), VK_BUFFER_USAGE_VERTEX_BUFFER_BIT);
+    std::memcpy(r.grid.data(), grid.data(), grid.size() * sizeof(GridVertex));
+    r.grid.flush(0, grid.size() * sizeof(GridVertex));
+  }
+
+  vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, r.palette_pipeline.get());
+  for (const CharacterDraw& d : scene.draws) {
+    const CharacterData& c = *r.characters[d.character];
+    vkCmdBindDescriptorSets(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, r.palette_pipeline_layout.get(), 0, 1, &c.palette_set,
+                            0, nullptr);
+    PalettePush push{c.ancestor_world, static_cast<std::uint32_t>(d.pose * c.joints),
+                     static_cast<std::uint32_t>(c.joints)};
+    vkCmdPushConstants(cmd, r.palette_pipeline_layout.get(), VK_SHADER_STAGE_COMPUTE_BIT, 0, sizeof(push), &push);
+    vkCmdDispatch(cmd, 1, 1, 1);
+  }
+  // The palette writes before the vertex shaders: the render pass's external dependency.
+  VkClearValue clears[3];
+  const glm::vec3 bg = r.options.background;
+  clears[0].color = {{bg.r, bg.g, bg.b, 1.0f}};
+  clears[1].depthStencil = {1.0f, 0};
+  clears[2].color = clears[0].color;
+  auto begin = vk_struct<VkRenderPassBeginInfo>(VK_STRUCTURE_TYPE_RENDER_PASS_BEGIN_INFO);
+  begin.renderPass = r.render_pass.get();
+  begin.framebuffer = r.framebuffer.get();
+  begin.renderArea = {{0, 0},
+                      {static_cast<std::uint32_t>(r.options.width), static_cast<std::uint32_t>(r.options.height)}};
+  begin.clearValueCount = r.samples != VK_SAMPLE_COUNT_1_BIT ? 3 : 2;
+  begin.pClearValues = clears;
+  vkCmdBeginRenderPass(cmd, &begin, VK_SUBPASS_CONTENTS_INLINE);
+  const VkDeviceSize zero = 0;
+  if (!grid.empty()) {
+    vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_GRAPHICS, r.grid_pipeline.get());
+    vkCmdPushConstants(cmd, r.grid_pipeline_layout.get(), VK_SHADER_STAGE_VERTEX_BIT, 0, sizeof(glm::mat4), &view_proj);
+    VkBuffer gb = r.grid.buffer();
+    vkCmdBindVertexBuffers(cmd, 0, 1, &gb, &zero);
+    vkCmdDraw(cmd, static_cast<std::uint32_t>(grid.size()), 1, 0, 0);
+  }
+  const VkShaderStageFlags both = VK_SHADER_STAGE_VERTEX_BIT | VK_SHADER_STAGE_FRAGMENT_BIT;
+  const glm::vec3 light = glm::normalize(scene.light_direction);
+  for (const CharacterDraw& d : scene.draws) {
+    const CharacterData& c = *r.characters[d.character];
+    if (!d.mesh || c.primitives.empty()) continue;
+    vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_GRAPHICS, r.mesh_pipeline.get());
+    for (const Primitive& p : c.primitives) {
+      MeshPush push{view_proj, p.base_color, glm::vec4(light, 0.0f)};
+      vkCmdPushConstants(cmd, r.mesh_pipeline_layout.get(), both, 0, sizeof(push), &push);
+      vkCmdBindDescriptorSets(cmd, VK_PIPELINE_BIND_POINT_GRAPHICS, r.mesh_pipeline_layout.get(), 0, 1, &p.set, 0,
+                              nullptr);
+      VkBuffer vb = p.vertices.buffer();
+      vkCmdBindVertexBuffers(cmd, 0, 1, &vb, &zero);
+      vkCmdBindIndexBuffer(cmd, p.indices.buffer(), 0, VK_INDEX_TYPE_UINT32);
+      vkCmdDrawIndexed(cmd, p.index_count, 1, 0, 0, 0);
+    }
+  }
+  for (const CharacterDraw& d : scene.draws) {
+    const CharacterData& c = *r.characters[d.character];
+    const bool has_mesh = d.mesh && !c.primitives.empty();
+    if ((!d.sticks && has_mesh) || c.stick_vertices == 0) continue;
+    // Over a mesh the sticks ignore depth (they would hide inside it); alone they are depth-tested.
+    vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_GRAPHICS,
+                      has_mesh ? r.stick_overlay_pipeline.get() : r.stick_pipeline.get());
+    const float width_px = d.stick_width_px > 0 ? d.stick_width_px : std::max(3.0f, h / 100.0f);
+    StickPush push{view_proj, glm::vec4(d.stick_color, 1.0f), glm::vec4(w, h, width_px, 0.0f)};
+    vkCmdPushConstants(cmd, r.stick_pipeline_layout.get(), both, 0, sizeof(push), &push);
+    vkCmdBindDescriptorSets(cmd, VK_PIPELINE_BIND_POINT_GRAPHICS, r.stick_pipeline_layout.get(), 0, 1, &c.stick_set, 0,
+                            nullptr);
+    VkBuffer sb = c.sticks.buffer();
+    vkCmdBindVertexBuffers(cmd, 0, 1, &sb, &zero);
+    vkCmdDraw(cmd, c.stick_vertices, 1, 0, 0);
+  }
+  vkCmdEndRenderPass(cmd);
+}
+
+}  // namespace
+
 Result<Image> Renderer::render(const Scene& scene, const std::function<Status(VkCommandBuffer)>& record_before) {
   try {
     Impl& r = *impl_;
-    std::vector<char> drawn(r.characters.size(), 0);
-    for (const CharacterDraw& d : scene.draws) {
-      const CharacterData& c = r.character(d.character);
-      if (d.pose < 0 || d.pose >= c.pose_slots)
-        return Error("render: pose slot " + std::to_string(d.pose) + " of character " + std::to_string(d.character) + " out of range (" +
-                     std::to_string(c.pose_slots) + " slots)", ErrorCode::kInvalidArgument);
-      if (drawn[d.character]++) return Error("render: character " + std::to_string(d.character) + " drawn twice in one scene", ErrorCode::kInvalidArgument);
-    }
-    const float w = static_cast<float>(r.options.width), h = static_cast<float>(r.options.height);
-    const glm::mat4 view_proj = scene.camera.view_projection(w / h);
-
-    // The grid: lines along two axes of the floor plane, fading out towards its edges.
-    std::vector<GridVertex> grid;
-    if (scene.grid_spacing > 0.0f && scene.grid_lines > 1) {
-      const glm::vec3 up = glm::normalize(scene.grid_up);
-      const glm::vec3 any = std::abs(up.x) < 0.9f ? glm::vec3(1, 0, 0) : glm::vec3(0, 0, 1);
-      const glm::vec3 a = glm::normalize(glm::cross(up, any)), b = glm::cross(a, up);
-      // Lines on multiples of the spacing (a grid that stays put while the character walks).
-      const float ua = std::round(glm::dot(scene.grid_center, a) / scene.grid_spacing) * scene.grid_spacing;
-      const float ub = std::round(glm::dot(scene.grid_center, b) / scene.grid_spacing) * scene.grid_spacing;
-      const glm::vec3 center = scene.grid_center - a * (glm::dot(scene.grid_center, a) - ua) - b * (glm::dot(scene.grid_center, b) - ub);
-      const int half = scene.grid_lines / 2;
-      const float extent = static_cast<float>(half) * scene.grid_spacing;
-      for (int i = -half; i <= half; ++i) {
-        const float fade = 1.0f - 0.8f * static_cast<float>(std::abs(i)) / static_cast<float>(std::max(half, 1));
-        const glm::vec4 color = i == 0 ? glm::vec4(0.35f, 0.37f, 0.42f, 1) : glm::vec4(glm::mix(glm::vec3(0.9f), glm::vec3(0.55f), fade), 1);
-        const float o = static_cast<float>(i) * scene.grid_spacing;
-        grid.push_back({center + a * o - b * extent, color});
-        grid.push_back({center + a * o + b * extent, color});
-        grid.push_back({center + b * o - a * extent, color});
-        grid.push_back({center + b * o + a * extent, color});
-      }
-      if (!r.grid || r.grid.size() < grid.size() * sizeof(GridVertex))
-        r.grid = r.buffer(grid.size() * sizeof(GridVertex), VK_BUFFER_USAGE_VERTEX_BUFFER_BIT);
-      std::memcpy(r.grid.data(), grid.data(), grid.size() * sizeof(GridVertex));
-      r.grid.flush(0, grid.size() * sizeof(GridVertex));
-    }
-
+    if (Status s = check_scene(r, scene); !s) return s.error();
     Status recorded = ok_status();
     r.submit_now([&](VkCommandBuffer cmd) {
       if (record_before) {
@@ -805,77 +893,21 @@ Result<Image> Renderer::render(const Scene& scene, const std::function<Status(Vk
         auto barrier = vk_struct<VkMemoryBarrier>(VK_STRUCTURE_TYPE_MEMORY_BARRIER);
         barrier.srcAccessMask = VK_ACCESS_SHADER_WRITE_BIT;
         barrier.dstAccessMask = VK_ACCESS_SHADER_READ_BIT;
-        vkCmdPipelineBarrier(cmd, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, 0, 1, &barrier, 0,
-                             nullptr, 0, nullptr);
+        vkCmdPipelineBarrier(cmd, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, 0, 1,
+                             &barrier, 0, nullptr, 0, nullptr);
       }
-      vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, r.palette_pipeline.get());
-      for (const CharacterDraw& d : scene.draws) {
-        const CharacterData& c = *r.characters[d.character];
-        vkCmdBindDescriptorSets(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, r.palette_pipeline_layout.get(), 0, 1, &c.palette_set, 0, nullptr);
-        PalettePush push{c.ancestor_world, static_cast<std::uint32_t>(d.pose * c.joints), static_cast<std::uint32_t>(c.joints)};
-        vkCmdPushConstants(cmd, r.palette_pipeline_layout.get(), VK_SHADER_STAGE_COMPUTE_BIT, 0, sizeof(push), &push);
-        vkCmdDispatch(cmd, 1, 1, 1);
-      }
-      // The palette writes before the vertex shaders: the render pass's external dependency.
-      VkClearValue clears[3];
-      const glm::vec3 bg = r.options.background;
-      clears[0].color = {{bg.r, bg.g, bg.b, 1.0f}};
-      clears[1].depthStencil = {1.0f, 0};
-      clears[2].color = clears[0].color;
-      auto begin = vk_struct<VkRenderPassBeginInfo>(VK_STRUCTURE_TYPE_RENDER_PASS_BEGIN_INFO);
-      begin.renderPass = r.render_pass.get();
-      begin.framebuffer = r.framebuffer.get();
-      begin.renderArea = {{0, 0}, {static_cast<std::uint32_t>(r.options.width), static_cast<std::uint32_t>(r.options.height)}};
-      begin.clearValueCount = r.samples != VK_SAMPLE_COUNT_1_BIT ? 3 : 2;
-      begin.pClearValues = clears;
-      vkCmdBeginRenderPass(cmd, &begin, VK_SUBPASS_CONTENTS_INLINE);
-      const VkDeviceSize zero = 0;
-      if (!grid.empty()) {
-        vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_GRAPHICS, r.grid_pipeline.get());
-        vkCmdPushConstants(cmd, r.grid_pipeline_layout.get(), VK_SHADER_STAGE_VERTEX_BIT, 0, sizeof(glm::mat4), &view_proj);
-        VkBuffer gb = r.grid.buffer();
-        vkCmdBindVertexBuffers(cmd, 0, 1, &gb, &zero);
-        vkCmdDraw(cmd, static_cast<std::uint32_t>(grid.size()), 1, 0, 0);
-      }
-      const VkShaderStageFlags both = VK_SHADER_STAGE_VERTEX_BIT | VK_SHADER_STAGE_FRAGMENT_BIT;
-      const glm::vec3 light = glm::normalize(scene.light_direction);
-      for (const CharacterDraw& d : scene.draws) {
-        const CharacterData& c = *r.characters[d.character];
-        if (!d.mesh || c.primitives.empty()) continue;
-        vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_GRAPHICS, r.mesh_pipeline.get());
-        for (const Primitive& p : c.primitives) {
-          MeshPush push{view_proj, p.base_color, glm::vec4(light, 0.0f)};
-          vkCmdPushConstants(cmd, r.mesh_pipeline_layout.get(), both, 0, sizeof(push), &push);
-          vkCmdBindDescriptorSets(cmd, VK_PIPELINE_BIND_POINT_GRAPHICS, r.mesh_pipeline_layout.get(), 0, 1, &p.set, 0, nullptr);
-          VkBuffer vb = p.vertices.buffer();
-          vkCmdBindVertexBuffers(cmd, 0, 1, &vb, &zero);
-          vkCmdBindIndexBuffer(cmd, p.indices.buffer(), 0, VK_INDEX_TYPE_UINT32);
-          vkCmdDrawIndexed(cmd, p.index_count, 1, 0, 0, 0);
-        }
-      }
-      for (const CharacterDraw& d : scene.draws) {
-        const CharacterData& c = *r.characters[d.character];
-        const bool has_mesh = d.mesh && !c.primitives.empty();
-        if ((!d.sticks && has_mesh) || c.stick_vertices == 0) continue;
-        // Over a mesh the sticks ignore depth (they would hide inside it); alone they are depth-tested.
-        vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_GRAPHICS, has_mesh ? r.stick_overlay_pipeline.get() : r.stick_pipeline.get());
-        const float width_px = d.stick_width_px > 0 ? d.stick_width_px : std::max(3.0f, h / 100.0f);
-        StickPush push{view_proj, glm::vec4(d.stick_color, 1.0f), glm::vec4(w, h, width_px, 0.0f)};
-        vkCmdPushConstants(cmd, r.stick_pipeline_layout.get(), both, 0, sizeof(push), &push);
-        vkCmdBindDescriptorSets(cmd, VK_PIPELINE_BIND_POINT_GRAPHICS, r.stick_pipeline_layout.get(), 0, 1, &c.stick_set, 0, nullptr);
-        VkBuffer sb = c.sticks.buffer();
-        vkCmdBindVertexBuffers(cmd, 0, 1, &sb, &zero);
-        vkCmdDraw(cmd, c.stick_vertices, 1, 0, 0);
-      }
-      vkCmdEndRenderPass(cmd);
+      record_scene(r, scene, cmd);
       VkBufferImageCopy region{};
       region.imageSubresource = {VK_IMAGE_ASPECT_COLOR_BIT, 0, 0, 1};
-      region.imageExtent = {static_cast<std::uint32_t>(r.options.width), static_cast<std::uint32_t>(r.options.height), 1};
-      vkCmdCopyImageToBuffer(cmd, r.resolved.image.get(), VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL, r.readback.buffer(), 1, &region);
+      region.imageExtent = {static_cast<std::uint32_t>(r.options.width), static_cast<std::uint32_t>(r.options.height),
+                            1};
+      vkCmdCopyImageToBuffer(cmd, r.resolved.image.get(), VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL, r.readback.buffer(), 1,
+                             &region);
       auto to_host = vk_struct<VkMemoryBarrier>(VK_STRUCTURE_TYPE_MEMORY_BARRIER);
       to_host.srcAccessMask = VK_ACCESS_TRANSFER_WRITE_BIT;
       to_host.dstAccessMask = VK_ACCESS_HOST_READ_BIT;
-      vkCmdPipelineBarrier(cmd, VK_PIPELINE_STAGE_TRANSFER_BIT, VK_PIPELINE_STAGE_HOST_BIT, 0, 1, &to_host, 0, nullptr, 0, nullptr);
+      vkCmdPipelineBarrier(cmd, VK_PIPELINE_STAGE_TRANSFER_BIT, VK_PIPELINE_STAGE_HOST_BIT, 0, 1, &to_host, 0, nullptr,
+                           0, nullptr);
     });
     if (!recorded) return recorded.error();
     r.readback.invalidate(0, VK_WHOLE_SIZE);
@@ -884,10 +916,25 @@ Result<Image> Renderer::render(const Scene& scene, const std::function<Status(Vk
     image.height = r.options.height;
     const auto* bytes = static_cast<const std::uint8_t*>(r.readback.data());
     image.pixels.assign(bytes, bytes + static_cast<size_t>(r.options.width) * r.options.height * 4);
+    if (r.options.format == VK_FORMAT_B8G8R8A8_SRGB)  // the Image is RGBA
+      for (size_t i = 0; i < image.pixels.size(); i += 4) std::swap(image.pixels[i], image.pixels[i + 2]);
     return image;
   } catch (const Error& e) {
     return e;
   }
 }
+
+Status Renderer::record(const Scene& scene, VkCommandBuffer cmd) {
+  try {
+    Impl& r = *impl_;
+    if (Status s = check_scene(r, scene); !s) return s;
+    record_scene(r, scene, cmd);
+    return ok_status();
+  } catch (const Error& e) {
+    return e;
+  }
+}
+
+VkImage Renderer::picture() const { return impl_->resolved.image.get(); }
 
 }  // namespace chainshift::render

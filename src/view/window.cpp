@@ -167,7 +167,8 @@ class Window {
       ImGui_ImplGlfw_Shutdown();
       ImGui::DestroyContext();
     }
-    renderer_.reset();
+    source_renderer_.reset();
+    target_renderer_.reset();
   }
   Window(const Window&) = delete;
   Window& operator=(const Window&) = delete;
@@ -340,8 +341,8 @@ class Window {
     descriptor_pool_ = gpu::DescriptorPoolHandle(device, dp);
   }
 
-  // What depends on the swapchain's images and size: views, framebuffers, semaphores, the staging
-  // and read-back buffers.
+  // What depends on the swapchain's images and size: views, framebuffers, semaphores, the
+  // screenshot's read-back buffer.
   void create_swapchain_objects() {
     VkDevice device = device_;
     VkRenderPass pass = render_pass_.get();
@@ -368,23 +369,25 @@ class Window {
     }
 
     const VkDeviceSize bytes = static_cast<VkDeviceSize>(extent_.width) * extent_.height * 4;
-    staging_ = gpu::MappedBuffer(device, context_->memory_properties(), context_->properties().limits, bytes, VK_BUFFER_USAGE_TRANSFER_SRC_BIT, false);
     readback_ = gpu::MappedBuffer(device, context_->memory_properties(), context_->properties().limits, bytes, VK_BUFFER_USAGE_TRANSFER_DST_BIT, false);
-    // The panel's part of the window, under the panel: a flat grey.
-    auto* pixels = static_cast<std::uint8_t*>(staging_.data());
-    for (VkDeviceSize i = 0; i < bytes; i += 4) pixels[i] = pixels[i + 1] = pixels[i + 2] = 40, pixels[i + 3] = 255;
   }
 
-  // The renderer for the current view size, with both characters and their current clips.
+  // The renderers for the current view size, one a view (each picture is copied into the frame
+  // after both are drawn, in one submission), in the swapchain's byte order so that the copy is a
+  // plain one, with both characters and their current clips.
   void create_renderer() {
-    renderer_.reset();
+    source_renderer_.reset();
+    target_renderer_.reset();
     render::RendererOptions ro;
     ro.width = view_width_;
     ro.height = static_cast<int>(extent_.height);
     ro.samples = options_.samples > 0 ? options_.samples : context_->is_cpu_device() ? 1 : 4;
-    renderer_.emplace(render::Renderer::create(*context_, ro).take());
-    source_index_ = renderer_->add_character(session_.source().skeleton, source_meshes_).take();
-    target_index_ = renderer_->add_character(session_.target().skeleton, target_meshes_).take();
+    ro.format = bgra_ ? VK_FORMAT_B8G8R8A8_SRGB : VK_FORMAT_R8G8B8A8_SRGB;
+    source_renderer_.emplace(render::Renderer::create(*context_, ro).take());
+    target_renderer_.emplace(render::Renderer::create(*context_, ro).take());
+    source_index_ = source_renderer_->add_character(session_.source().skeleton, source_meshes_).take();
+    target_index_ = target_renderer_->add_character(session_.target().skeleton, target_meshes_).take();
+    drawn_views_.reset();
     if (session_.revision() > 0) upload_poses();
   }
 
@@ -469,12 +472,13 @@ class Window {
 
   // Both characters' frames of the session's retarget into the renderer's pose slots.
   void upload_poses() {
+    wait_fence();  // the frame in flight reads the pose buffers
     const ClipWork& work = session_.work();
     const DenseClip& result = session_.result();
-    renderer_->reserve_poses(source_index_, work.frames.frames).take();
-    renderer_->upload_clip(source_index_, work.frames).take();
-    renderer_->reserve_poses(target_index_, result.frames).take();
-    renderer_->upload_clip(target_index_, result).take();
+    source_renderer_->reserve_poses(source_index_, work.frames.frames).take();
+    source_renderer_->upload_clip(source_index_, work.frames).take();
+    target_renderer_->reserve_poses(target_index_, result.frames).take();
+    target_renderer_->upload_clip(target_index_, result).take();
   }
 
   int frames() const { return session_.result().frames; }
@@ -565,20 +569,6 @@ class Window {
     }
   }
 
-  void copy_view(const render::Image& image, int x0) {
-    auto* out = static_cast<std::uint8_t*>(staging_.data());
-    const size_t stride = static_cast<size_t>(extent_.width) * 4;
-    for (int y = 0; y < image.height; ++y) {
-      const std::uint8_t* src = image.pixels.data() + static_cast<size_t>(y) * image.width * 4;
-      std::uint8_t* dst = out + y * stride + static_cast<size_t>(x0) * 4;
-      if (!bgra_) {
-        std::memcpy(dst, src, static_cast<size_t>(image.width) * 4);
-        continue;
-      }
-      for (int x = 0; x < image.width; ++x, src += 4, dst += 4) dst[0] = src[2], dst[1] = src[1], dst[2] = src[0], dst[3] = 255;
-    }
-  }
-
   void frame() {
     int w = 0, h = 0;
     glfwGetFramebufferSize(glfw_.window, &w, &h);
@@ -616,13 +606,8 @@ class Window {
                 IM_COL32(150, 150, 150, 255));
     ImGui::Render();
 
-    const auto render_start = Clock::now();
-    copy_view(renderer_->render(source.scene).take(), 0);
-    copy_view(renderer_->render(target.scene).take(), view_width_);
-    render_ms_ += std::chrono::duration<double, std::milli>(Clock::now() - render_start).count();
-    const auto present_start = Clock::now();
-    if (!present(ImGui::GetDrawData())) return;  // the swapchain went out of date: made again next frame
-    present_ms_ += std::chrono::duration<double, std::milli>(Clock::now() - present_start).count();
+    timing_.panel += std::chrono::duration<double, std::milli>(Clock::now() - frame_start).count();
+    if (!present(ImGui::GetDrawData(), source.scene, target.scene)) return;  // out of date: made again next frame
     controls_.frame_ms = std::chrono::duration<double, std::milli>(Clock::now() - frame_start).count();
     ++drawn_;
     if (frames_left_ > 0) --frames_left_;
@@ -638,9 +623,29 @@ class Window {
     if (!options_.script.empty()) throw s.error();
   }
 
-  // False when the swapchain no longer fits the window (nothing drawn; it is made again).
-  bool present(ImDrawData* draw_data) {
+  // What the views show; a paused, unchanged frame is not drawn again (its pictures stay in the
+  // renderers' images and are copied into the frame as they are).
+  struct ViewsKey {
+    int frame = -1;
+    float yaw = 0, pitch = 0, zoom = 0;
+    bool sticks = false, meshes = false;
+    std::uint64_t revision = 0;
+    bool operator==(const ViewsKey&) const = default;
+  };
+
+  // Draws the frame: the two views rendered and copied into the swapchain image, the panel over
+  // them, one submission, one frame in flight (its fence waited for before the next one is
+  // recorded). False when the swapchain no longer fits the window (nothing drawn; it is made again).
+  bool present(ImDrawData* draw_data, const render::Scene& source, const render::Scene& target) {
+    auto start = Clock::now();
+    auto lap = [&](double& into) {
+      const auto now = Clock::now();
+      into += std::chrono::duration<double, std::milli>(now - start).count();
+      start = now;
+    };
     VkDevice device = device_;
+    wait_fence();  // the previous frame's commands, and the renderers' host-written buffers, are free
+    lap(timing_.wait);
     std::uint32_t index = 0;
     const VkResult acquired = vkAcquireNextImageKHR(device, swapchain_.get(), UINT64_MAX, acquired_.get(), VK_NULL_HANDLE, &index);
     if (acquired == VK_ERROR_OUT_OF_DATE_KHR) {
@@ -651,6 +656,13 @@ class Window {
     else check(acquired, "vkAcquireNextImageKHR");
     const bool screenshot = !screenshot_path_.empty();
     begin_commands();
+    const ViewsKey key{controls_.frame, controls_.yaw, controls_.pitch, controls_.zoom, controls_.sticks, controls_.meshes, session_.revision()};
+    if (!drawn_views_ || !(*drawn_views_ == key)) {
+      source_renderer_->record(source, cmd_).take();
+      target_renderer_->record(target, cmd_).take();
+      drawn_views_ = key;
+      ++timing_.views_drawn;
+    }
     VkImageMemoryBarrier to_copy = vk_struct<VkImageMemoryBarrier>(VK_STRUCTURE_TYPE_IMAGE_MEMORY_BARRIER);
     to_copy.srcAccessMask = 0;
     to_copy.dstAccessMask = VK_ACCESS_TRANSFER_WRITE_BIT;
@@ -660,17 +672,32 @@ class Window {
     to_copy.image = images_[index];
     to_copy.subresourceRange = {VK_IMAGE_ASPECT_COLOR_BIT, 0, 1, 0, 1};
     vkCmdPipelineBarrier(cmd_, VK_PIPELINE_STAGE_TRANSFER_BIT, VK_PIPELINE_STAGE_TRANSFER_BIT, 0, 0, nullptr, 0, nullptr, 1, &to_copy);
-    VkBufferImageCopy region{};
-    region.imageSubresource = {VK_IMAGE_ASPECT_COLOR_BIT, 0, 0, 1};
-    region.imageExtent = {extent_.width, extent_.height, 1};
-    vkCmdCopyBufferToImage(cmd_, staging_.buffer(), images_[index], VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL, 1, &region);
+    // The pictures are in the swapchain's byte order (sRGB-encoded, as the UNORM image takes them):
+    // plain copies, no conversion.
+    VkImageCopy view{};
+    view.srcSubresource = view.dstSubresource = {VK_IMAGE_ASPECT_COLOR_BIT, 0, 0, 1};
+    view.extent = {static_cast<std::uint32_t>(view_width_), extent_.height, 1};
+    vkCmdCopyImage(cmd_, source_renderer_->picture(), VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL, images_[index], VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL,
+                   1, &view);
+    view.dstOffset = {view_width_, 0, 0};
+    vkCmdCopyImage(cmd_, target_renderer_->picture(), VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL, images_[index], VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL,
+                   1, &view);
     auto begin = vk_struct<VkRenderPassBeginInfo>(VK_STRUCTURE_TYPE_RENDER_PASS_BEGIN_INFO);
     begin.renderPass = render_pass_.get();
     begin.framebuffer = framebuffers_[index].get();
     begin.renderArea = {{0, 0}, extent_};
     vkCmdBeginRenderPass(cmd_, &begin, VK_SUBPASS_CONTENTS_INLINE);
+    // Under the panel: a flat grey.
+    VkClearAttachment panel{};
+    panel.aspectMask = VK_IMAGE_ASPECT_COLOR_BIT;
+    panel.clearValue.color = {{40.0f / 255.0f, 40.0f / 255.0f, 40.0f / 255.0f, 1.0f}};
+    const VkClearRect panel_rect{{{2 * view_width_, 0}, {static_cast<std::uint32_t>(panel_width_), extent_.height}}, 0, 1};
+    vkCmdClearAttachments(cmd_, 1, &panel, 1, &panel_rect);
     ImGui_ImplVulkan_RenderDrawData(draw_data, cmd_);
     vkCmdEndRenderPass(cmd_);
+    VkBufferImageCopy region{};
+    region.imageSubresource = {VK_IMAGE_ASPECT_COLOR_BIT, 0, 0, 1};
+    region.imageExtent = {extent_.width, extent_.height, 1};
     if (screenshot) {
       VkImageMemoryBarrier to_read = to_copy;
       to_read.srcAccessMask = VK_ACCESS_COLOR_ATTACHMENT_WRITE_BIT;
@@ -693,7 +720,6 @@ class Window {
       vkCmdPipelineBarrier(cmd_, VK_PIPELINE_STAGE_TRANSFER_BIT, VK_PIPELINE_STAGE_HOST_BIT, 0, 1, &to_host, 0, nullptr, 0, nullptr);
     }
     check(vkEndCommandBuffer(cmd_), "vkEndCommandBuffer");
-    staging_.flush(0, VK_WHOLE_SIZE);
     reset_fence();
     const VkPipelineStageFlags wait_stage = VK_PIPELINE_STAGE_TRANSFER_BIT;
     VkSemaphore acquired_semaphore = acquired_.get(), rendered = rendered_[index].get();
@@ -706,6 +732,11 @@ class Window {
     submit.signalSemaphoreCount = 1;
     submit.pSignalSemaphores = &rendered;
     check(vkQueueSubmit(context_->queue(), 1, &submit, fence_.get()), "vkQueueSubmit (frame)");
+    lap(timing_.record);
+    // A CPU device's presentation waits for the frame's commands before it sends the image to the
+    // display; waiting here first costs nothing and times the two apart.
+    if (context_->is_cpu_device()) wait_fence();
+    lap(timing_.device);
     auto pi = vk_struct<VkPresentInfoKHR>(VK_STRUCTURE_TYPE_PRESENT_INFO_KHR);
     pi.waitSemaphoreCount = 1;
     pi.pWaitSemaphores = &rendered;
@@ -716,9 +747,11 @@ class Window {
     const VkResult presented = vkQueuePresentKHR(context_->queue(), &pi);
     if (presented == VK_ERROR_OUT_OF_DATE_KHR || presented == VK_SUBOPTIMAL_KHR) swapchain_stale_ = true;
     else check(presented, "vkQueuePresentKHR");
-    // One frame in flight: the staging buffer is written again for the next one.
-    wait_fence();
-    if (screenshot) write_screenshot();
+    lap(timing_.present);
+    if (screenshot) {
+      wait_fence();
+      write_screenshot();
+    }
     return true;
   }
 
@@ -751,12 +784,15 @@ class Window {
     if (frames_left_ > 0) return;
     if (bench_frames_ > 0) {
       const double ms = std::chrono::duration<double, std::milli>(Clock::now() - bench_start_).count();
-      std::printf("view: %d frames at %ux%u (views %dx%u, %s and %s, %d MSAA samples) in %.1f ms: %.1f frames per second; the "
-                  "renderer %.2f ms a frame (both views), copy, panel and present %.2f ms, on %s\n",
+      const FrameTiming t = timing_.since(bench_timing_);
+      const double n = bench_frames_;
+      std::printf("view: %d frames at %ux%u (views %dx%u, %s and %s, %d MSAA samples) in %.1f ms: %.1f frames per second; a frame: "
+                  "panel and scenes %.2f ms, wait for the previous frame %.2f ms, record and submit %.2f ms, the device's work %.2f ms "
+                  "(both views rendered in %lld of the %d frames), present %.2f ms; on %s\n",
                   bench_frames_, extent_.width, extent_.height, view_width_, extent_.height,
                   source_meshes_.primitives.empty() ? "source sticks" : "source skinned",
-                  target_meshes_.primitives.empty() ? "target sticks" : "target skinned", renderer_->samples(), ms,
-                  1000.0 * bench_frames_ / ms, (render_ms_ - bench_render_ms_) / bench_frames_, (present_ms_ - bench_present_ms_) / bench_frames_,
+                  target_meshes_.primitives.empty() ? "target sticks" : "target skinned", source_renderer_->samples(), ms, 1000.0 * n / ms,
+                  t.panel / n, t.wait / n, t.record / n, t.device / n, t.views_drawn, bench_frames_, t.present / n,
                   context_->device_name().c_str());
       std::fflush(stdout);
       bench_frames_ = 0;
@@ -827,8 +863,7 @@ class Window {
         if (changed) refresh(), changed = false;
         bench_frames_ = frames_left_ = std::stoi(a.args[0]);
         bench_start_ = Clock::now();
-        bench_render_ms_ = render_ms_;
-        bench_present_ms_ = present_ms_;
+        bench_timing_ = timing_;
         controls_.playing = true;
       } else if (v == "quit") {
         quit_ = true;
@@ -877,10 +912,11 @@ class Window {
   gpu::CommandPoolHandle command_pool_;
   VkCommandBuffer cmd_ = VK_NULL_HANDLE;
   gpu::FenceHandle fence_;
-  gpu::MappedBuffer staging_, readback_;
+  gpu::MappedBuffer readback_;
   gpu::DescriptorPoolHandle descriptor_pool_;
   bool imgui_ = false;
-  std::optional<render::Renderer> renderer_;
+  std::optional<render::Renderer> source_renderer_, target_renderer_;
+  std::optional<ViewsKey> drawn_views_;  // what the renderers' pictures show
   io::CharacterMeshes source_meshes_, target_meshes_;
   int source_index_ = 0, target_index_ = 0;
   float source_extent_ = 1.0f, target_extent_ = 1.0f;
@@ -892,7 +928,15 @@ class Window {
   size_t next_action_ = 0;
   int frames_left_ = 0, bench_frames_ = 0;
   Clock::time_point bench_start_{};
-  double render_ms_ = 0.0, bench_render_ms_ = 0.0, present_ms_ = 0.0, bench_present_ms_ = 0.0;
+  // Where a frame's time goes (ms, summed over the frames drawn), for the bench action.
+  struct FrameTiming {
+    double panel = 0, wait = 0, record = 0, device = 0, present = 0;
+    long long views_drawn = 0;
+    FrameTiming since(const FrameTiming& o) const {
+      return {panel - o.panel, wait - o.wait, record - o.record, device - o.device, present - o.present, views_drawn - o.views_drawn};
+    }
+  };
+  FrameTiming timing_, bench_timing_;
   long long drawn_ = 0;
   std::string screenshot_path_;
   bool screenshot_viewport_ = false;

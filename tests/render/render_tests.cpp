@@ -231,6 +231,30 @@ TEST_F(Render, BadDrawsAreErrors) {
   EXPECT_FALSE(renderer().render(scene).ok());
 }
 
+// A renderer whose picture is BGRA (a window's swapchain order, for record() and a plain copy of
+// picture()) draws the same pixels: render() reads them back as RGBA, byte for byte those of the
+// RGBA renderer. Any other format is refused.
+TEST_F(Render, BgraPictureRendersTheSamePixels) {
+  const auto l = testing::load("cesiumman/CesiumMan.gltf");
+  const io::CharacterMeshes meshes = io::read_meshes(l->character).take();
+  render::RendererOptions ro;
+  ro.width = ro.height = kSize;
+  ro.format = VK_FORMAT_B8G8R8A8_SRGB;
+  render::Renderer bgra = render::Renderer::create(context(), ro).take();
+  const float extent = render::mesh_extent(meshes, l->rig.frame);
+  const int a = renderer().add_character(l->character.skeleton, meshes).take();
+  const int b = bgra.add_character(l->character.skeleton, meshes).take();
+  const render::Image rgba_image = render_pose(renderer(), *l, a, extent, 0, 0.5f, render::ViewAngle::kThreeQuarter, false);
+  const render::Image bgra_image = render_pose(bgra, *l, b, extent, 0, 0.5f, render::ViewAngle::kThreeQuarter, false);
+  ASSERT_EQ(bgra_image.width, kSize);
+  EXPECT_GT(coverage(bgra_image), 0.08);
+  EXPECT_TRUE(bgra_image.pixels == rgba_image.pixels);
+  ro.format = VK_FORMAT_R8G8B8A8_UNORM;
+  const auto refused = render::Renderer::create(context(), ro);
+  ASSERT_FALSE(refused.ok());
+  EXPECT_NE(std::string(refused.error().what()).find("VK_FORMAT_B8G8R8A8_SRGB"), std::string::npos);
+}
+
 // The retargeter writes the target's poses into the renderer's pose buffer on the device; the same
 // frames retargeted on the CPU and uploaded render the same image (the two backends agree to 1e-4
 // of height, well under a pixel at this size: an edge pixel may change).
