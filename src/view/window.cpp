@@ -45,6 +45,7 @@ using SwapchainHandle = gpu::DeviceObject<VkSwapchainKHR, vkDestroySwapchainKHR>
 
 std::atomic<int> g_validation_messages{0};
 std::string g_glfw_error;
+std::atomic<bool> g_resized{false};  // GLFW's framebuffer-size callback: the swapchain no longer fits
 
 void imgui_check(VkResult r) {
   if (r < 0) {
@@ -68,6 +69,7 @@ struct GlfwWindow {
     glfwWindowHint(GLFW_CLIENT_API, GLFW_NO_API);
     glfwWindowHint(GLFW_RESIZABLE, GLFW_TRUE);
     window = glfwCreateWindow(width, height, title.c_str(), nullptr, nullptr);
+    if (window) glfwSetFramebufferSizeCallback(window, [](GLFWwindow*, int, int) { g_resized = true; });
     if (!window) {
       glfwTerminate();
       throw Error("chainshift view: cannot open a " + std::to_string(width) + "x" + std::to_string(height) + " window (GLFW: " +
@@ -192,6 +194,7 @@ class Window {
   // The window's size: the swapchain, the layout and the renderer made again for it. A minimised
   // window (a 0x0 framebuffer) waits here until it is shown again (or closed).
   void recreate_swapchain() {
+    g_resized = false;
     int w = 0, h = 0;
     glfwGetFramebufferSize(glfw_.window, &w, &h);
     while ((w == 0 || h == 0) && !glfwWindowShouldClose(glfw_.window)) {
@@ -570,9 +573,9 @@ class Window {
   }
 
   void frame() {
-    int w = 0, h = 0;
-    glfwGetFramebufferSize(glfw_.window, &w, &h);
-    if (swapchain_stale_ || static_cast<std::uint32_t>(w) != extent_.width || static_cast<std::uint32_t>(h) != extent_.height) {
+    // A new size comes as GLFW's framebuffer-size event (asking the size each frame would be a
+    // round trip to the display server, which waits for the frames it has not shown yet).
+    if (swapchain_stale_ || g_resized.exchange(false)) {
       recreate_swapchain();
       if (swapchain_stale_) return;  // closed while minimised
     }
