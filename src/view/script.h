@@ -22,7 +22,8 @@
 //                          border does: the swapchain and the views are made again for that size
 //   screenshot PATH [viewport]  the window as a PNG after the next frame (viewport: the 3D views only)
 //   save-mapping PATH | save-settings PATH | bake PATH | bake-all PATH   as the buttons do
-//   bench N                draw N frames and print the frame rate
+//   bench N                draw N frames and print the frame rate and where a frame goes (playing
+//                          or paused as it is: `play` first to time a frame whose views change)
 //   quit
 #pragma once
 

@@ -581,7 +581,11 @@ class Window {
     }
     const auto frame_start = Clock::now();
     ImGui_ImplVulkan_NewFrame();
+    // GLFW's queries of the window and the pointer for ImGui: round trips to the display server,
+    // which answers once it has taken the frames sent before.
     ImGui_ImplGlfw_NewFrame();
+    const auto input_done = Clock::now();
+    timing_.input += std::chrono::duration<double, std::milli>(input_done - frame_start).count();
     ImGui::NewFrame();
     const PanelResult ui = draw_panel(session_, controls_, static_cast<float>(2 * view_width_), static_cast<float>(panel_width_),
                                       static_cast<float>(extent_.height));
@@ -609,7 +613,7 @@ class Window {
                 IM_COL32(150, 150, 150, 255));
     ImGui::Render();
 
-    timing_.panel += std::chrono::duration<double, std::milli>(Clock::now() - frame_start).count();
+    timing_.panel += std::chrono::duration<double, std::milli>(Clock::now() - input_done).count();
     if (!present(ImGui::GetDrawData(), source.scene, target.scene)) return;  // out of date: made again next frame
     controls_.frame_ms = std::chrono::duration<double, std::milli>(Clock::now() - frame_start).count();
     ++drawn_;
@@ -790,12 +794,12 @@ class Window {
       const FrameTiming t = timing_.since(bench_timing_);
       const double n = bench_frames_;
       std::printf("view: %d frames at %ux%u (views %dx%u, %s and %s, %d MSAA samples) in %.1f ms: %.1f frames per second; a frame: "
-                  "panel and scenes %.2f ms, wait for the previous frame %.2f ms, record and submit %.2f ms, the device's work %.2f ms "
+                  "input (display server round trips) %.2f ms, panel and scenes %.2f ms, wait for the previous frame %.2f ms, record and submit %.2f ms, the device's work %.2f ms "
                   "(both views rendered in %lld of the %d frames), present %.2f ms; on %s\n",
                   bench_frames_, extent_.width, extent_.height, view_width_, extent_.height,
                   source_meshes_.primitives.empty() ? "source sticks" : "source skinned",
                   target_meshes_.primitives.empty() ? "target sticks" : "target skinned", source_renderer_->samples(), ms, 1000.0 * n / ms,
-                  t.panel / n, t.wait / n, t.record / n, t.device / n, t.views_drawn, bench_frames_, t.present / n,
+                  t.input / n, t.panel / n, t.wait / n, t.record / n, t.device / n, t.views_drawn, bench_frames_, t.present / n,
                   context_->device_name().c_str());
       std::fflush(stdout);
       bench_frames_ = 0;
@@ -867,7 +871,6 @@ class Window {
         bench_frames_ = frames_left_ = std::stoi(a.args[0]);
         bench_start_ = Clock::now();
         bench_timing_ = timing_;
-        controls_.playing = true;
       } else if (v == "quit") {
         quit_ = true;
         break;
@@ -933,10 +936,10 @@ class Window {
   Clock::time_point bench_start_{};
   // Where a frame's time goes (ms, summed over the frames drawn), for the bench action.
   struct FrameTiming {
-    double panel = 0, wait = 0, record = 0, device = 0, present = 0;
+    double input = 0, panel = 0, wait = 0, record = 0, device = 0, present = 0;
     long long views_drawn = 0;
     FrameTiming since(const FrameTiming& o) const {
-      return {panel - o.panel, wait - o.wait, record - o.record, device - o.device, present - o.present, views_drawn - o.views_drawn};
+      return {input - o.input, panel - o.panel, wait - o.wait, record - o.record, device - o.device, present - o.present, views_drawn - o.views_drawn};
     }
   };
   FrameTiming timing_, bench_timing_;

@@ -201,6 +201,31 @@ TEST_F(View, ResizedWindowDrawsAtTheNewSize) {
   EXPECT_NE(b.at(225, 295), background);
 }
 
+// A paused frame whose views show what they showed is not rendered again (the pictures are copied
+// as they are), and looks the same; a playing frame is rendered, and so is a paused one whose
+// camera changed.
+TEST_F(View, UnchangedPausedViewsAreNotRenderedAgain) {
+  const std::string first = dir_.file("first.png"), again = dir_.file("again.png");
+  ASSERT_NO_FATAL_FAILURE(run_script("frame 10\n"
+                                     "advance 1\n"
+                                     "screenshot " + first + " viewport\n"
+                                     "bench 4\n"
+                                     "screenshot " + again + " viewport\n"
+                                     "orbit 50 10\n"
+                                     "bench 1\n"
+                                     "play\n"
+                                     "bench 3\n"
+                                     "quit\n"));
+  const std::string printed = slurp(dir_.file("run.out"));
+  EXPECT_NE(printed.find("(both views rendered in 0 of the 4 frames)"), std::string::npos) << printed;
+  EXPECT_NE(printed.find("(both views rendered in 1 of the 1 frames)"), std::string::npos) << printed;
+  EXPECT_NE(printed.find("(both views rendered in 3 of the 3 frames)"), std::string::npos) << printed;
+  const render::Image a = render::read_png(first).take();
+  const render::Image b = render::read_png(again).take();
+  EXPECT_GT(a.width, 100);
+  EXPECT_TRUE(a.pixels == b.pixels);
+}
+
 // The window's retarget after edits of the mapping, the weights and per-chain settings, baked from
 // the window, is what `retarget` writes with the files the window saved: the same bytes.
 TEST_F(View, BakeIsByteForByteWhatRetargetWritesWithTheSavedFiles) {
