@@ -167,6 +167,65 @@ TEST_F(View, ScriptChangesSettingsTakesScreenshotsAndSavesFiles) {
   EXPECT_FALSE(mapping["pairs"].empty());
 }
 
+// The window resized (as a drag of its border does): the swapchain is made again, the views are laid
+// out from the new size (the panel 30 % of the width, 260 to 420 pixels, the views share the rest),
+// and the frames drawn after it are that size, with the validation layer silent.
+TEST_F(View, ResizedWindowDrawsAtTheNewSize) {
+  const std::string large = dir_.file("large.png"), views = dir_.file("views.png"), small = dir_.file("small.png");
+  ASSERT_NO_FATAL_FAILURE(run_script("advance 1\n"
+                                     "resize 800 450\n"
+                                     "advance 2\n"
+                                     "screenshot " + large + "\n"
+                                     "screenshot " + views + " viewport\n"
+                                     "resize 480 300\n"
+                                     "advance 1\n"
+                                     "screenshot " + small + "\n"
+                                     "quit\n"));
+  const render::Image a = render::read_png(large).take();
+  EXPECT_EQ(a.width, 800);
+  EXPECT_EQ(a.height, 450);
+  const render::Image v = render::read_png(views).take();
+  EXPECT_EQ(v.width, 540);  // two views of (800 - 260) / 2
+  EXPECT_EQ(v.height, 450);
+  const render::Image b = render::read_png(small).take();
+  EXPECT_EQ(b.width, 480);
+  EXPECT_EQ(b.height, 300);
+  // Each view is drawn at its new place: the renderer's background in the top right corner of
+  // both, the panel's grey right of them.
+  const glm::u8vec4 background = a.at(267, 2);
+  EXPECT_EQ(a.at(537, 2), background);
+  EXPECT_EQ(b.at(107, 2), background);
+  EXPECT_EQ(b.at(217, 2), background);
+  EXPECT_EQ(background, glm::u8vec4(247, 248, 250, 255));
+  EXPECT_NE(a.at(545, 445), background);
+  EXPECT_NE(b.at(225, 295), background);
+}
+
+// A paused frame whose views show what they showed is not rendered again (the pictures are copied
+// as they are), and looks the same; a playing frame is rendered, and so is a paused one whose
+// camera changed.
+TEST_F(View, UnchangedPausedViewsAreNotRenderedAgain) {
+  const std::string first = dir_.file("first.png"), again = dir_.file("again.png");
+  ASSERT_NO_FATAL_FAILURE(run_script("frame 10\n"
+                                     "advance 1\n"
+                                     "screenshot " + first + " viewport\n"
+                                     "bench 4\n"
+                                     "screenshot " + again + " viewport\n"
+                                     "orbit 50 10\n"
+                                     "bench 1\n"
+                                     "play\n"
+                                     "bench 3\n"
+                                     "quit\n"));
+  const std::string printed = slurp(dir_.file("run.out"));
+  EXPECT_NE(printed.find("(both views rendered in 0 of the 4 frames)"), std::string::npos) << printed;
+  EXPECT_NE(printed.find("(both views rendered in 1 of the 1 frames)"), std::string::npos) << printed;
+  EXPECT_NE(printed.find("(both views rendered in 3 of the 3 frames)"), std::string::npos) << printed;
+  const render::Image a = render::read_png(first).take();
+  const render::Image b = render::read_png(again).take();
+  EXPECT_GT(a.width, 100);
+  EXPECT_TRUE(a.pixels == b.pixels);
+}
+
 // The window's retarget after edits of the mapping, the weights and per-chain settings, baked from
 // the window, is what `retarget` writes with the files the window saved: the same bytes.
 TEST_F(View, BakeIsByteForByteWhatRetargetWritesWithTheSavedFiles) {
@@ -201,6 +260,34 @@ TEST_F(View, BakeIsByteForByteWhatRetargetWritesWithTheSavedFiles) {
   }
 }
 
+// The mapping table's drag-and-drop (the script's drop and drop-row) saves the mapping file the
+// pick-list's edits (pair) save, byte for byte.
+TEST_F(View, DragAndDropSavesTheMappingThePickListSaves) {
+  const std::string picked = dir_.file("picked.json"), dropped = dir_.file("dropped.json");
+  ASSERT_NO_FATAL_FAILURE(run_script("pair shoulder.L Skeleton_arm_joint_R\n"
+                                     "pair palm.01.L Skeleton_arm_joint_L__4_\n"
+                                     "pair thigh.L -\n"
+                                     "pair spine -\n"
+                                     "pair toe.R leg_joint_R_1\n"
+                                     "advance 1\n"
+                                     "save-mapping " + picked + "\n"));
+  ASSERT_NO_FATAL_FAILURE(run_script("drop Skeleton_arm_joint_R shoulder.L\n"
+                                     "drop Skeleton_arm_joint_L__4_ palm.01.L\n"
+                                     "drop - thigh.L\n"
+                                     "drop-row spine unpaired\n"
+                                     "drop-row thigh.R toe.R\n"
+                                     "advance 1\n"
+                                     "save-mapping " + dropped + "\n"));
+  const std::string a = slurp(picked), b = slurp(dropped);
+  EXPECT_GT(a.size(), 100u);
+  EXPECT_EQ(a, b);
+  const nlohmann::json saved = nlohmann::json::parse(b);
+  int cleared = 0;
+  for (const auto& pair : saved["pairs"])
+    if (pair["target_chain"] == "thigh.L" || pair["target_chain"] == "spine") cleared += pair["source_chain"].is_null() ? 1 : 0;
+  EXPECT_EQ(cleared, 2);
+}
+
 // Every clip baked from the window (bake-all: RobotExpressive's 14) is what `retarget --all-clips`
 // writes with the saved files.
 TEST_F(View, BakeAllIsWhatRetargetAllClipsWrites) {
@@ -226,7 +313,9 @@ TEST(ViewScript, BadScriptsFailBeforeAWindowOpensNamingTheLine) {
   const std::vector<Case> cases = {{"advance 2\nfly away\n", ":2: unknown action 'fly'"},
                                    {"frame ten\n", ":1: frame: 'ten' is not a whole number"},
                                    {"set /defaults/d\n", ":1: set: needs a JSON pointer and a value"},
-                                   {"sticks maybe\n", ":1: sticks: takes on or off"}};
+                                   {"sticks maybe\n", ":1: sticks: takes on or off"},
+                                   {"drop-row\n", ":1: drop-row: takes 2 argument(s)"},
+                                   {"advance 1\nresize 800 10\n", ":2: resize: takes a width and a height, 32 to 2048 pixels each"}};
   for (const Case& c : cases) {
     const std::string file = write_text(dir, "bad.txt", c.script);
     const ProcessRun r = run(dir, {"view", data_path(kSource), data_path(kTarget), "--script", file}, false);
