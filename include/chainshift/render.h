@@ -79,8 +79,21 @@ struct Camera {
 // standing on the ground at `floor` (a world point below it), from the front (along forward), the
 // side (along left) or three-quarter (between), a little from above, with `margin` (fraction of
 // the extent) above and below. `aspect` = width / height of the image.
+// `footprint`: the character's length along forward and width along left (world units; Footprint):
+// a body longer than it is tall (a horse, a sauropod) is fitted across the image too. Zero: the
+// height alone decides, as for an upright character.
 Camera frame_camera(const CanonicalFrame& frame, ViewAngle angle, const glm::vec3& floor, float extent, float aspect,
-                    float margin = 0.12f);
+                    float margin = 0.12f, const glm::vec2& footprint = glm::vec2(0.0f));
+
+// A character's horizontal footprint in the bind pose, over its meshes' vertices (without meshes:
+// its deforming joints, or all of them where none is marked):
+// `size` its length along the frame's forward and width along left, `center` the footprint's centre
+// minus joint `pelvis`'s position, along forward and left (world units). A camera aimed at the ground
+// below the pelvis moves by `center` to have the whole body in view.
+struct Footprint {
+  glm::vec2 size{0.0f}, center{0.0f};
+};
+Footprint footprint(const Skeleton& skeleton, const io::CharacterMeshes& meshes, const CanonicalFrame& frame, int pelvis);
 
 // How tall the meshes stand in the bind pose along the frame's up (world units; 0 without meshes):
 // a character's body may reach well above its highest joint (RobotExpressive's head).

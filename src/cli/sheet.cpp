@@ -47,6 +47,10 @@ struct PairRenderer::Impl {
   DenseClip source_frames;  // the picked frames
   std::vector<glm::mat4> source_world;
   float source_extent = 0.0f, target_extent = 0.0f;
+  render::Footprint source_footprint, target_footprint;
+  // Per picked frame: the pelvis's horizontal shift toward planted feet (plant_targets' row end;
+  // zero without planting), which the camera follows too.
+  std::vector<glm::vec3> target_shift;
   bool staged = false;  // a retarget staged into the pose buffer, run with the first render
   // Pose slot of picked frame k on the target: the clip's frame (the whole clip is retargeted or
   // uploaded, as retarget does: planting needs every frame of a contact).
@@ -93,8 +97,16 @@ PairRenderer::PairRenderer(gpu::Context& context, const PairScene& scene) : impl
   }
 
   m.source_world = world_transforms(scene.source->skeleton, m.source_frames);
+  m.target_shift.assign(scene.frames.size(), glm::vec3(0.0f));
+  if (plants(work.plan, work.contacts)) {
+    const std::vector<glm::vec4> table = plant_targets(work.plan, work.frames, work.contacts);
+    const size_t row = plant_row(work.plan), nc = work.plan.ik_chains.size();
+    for (size_t k = 0; k < scene.frames.size(); ++k) m.target_shift[k] = glm::vec3(table[static_cast<size_t>(scene.frames[k]) * row + nc]);
+  }
   m.source_extent = std::max(scene.source_rig->frame.height, render::mesh_extent(m.source_meshes, scene.source_rig->frame));
   m.target_extent = std::max(scene.target_rig->frame.height, render::mesh_extent(m.target_meshes, scene.target_rig->frame));
+  m.source_footprint = render::footprint(scene.source->skeleton, m.source_meshes, scene.source_rig->frame, scene.source_rig->armature.pelvis);
+  m.target_footprint = render::footprint(scene.target->skeleton, m.target_meshes, scene.target_rig->frame, scene.target_rig->armature.pelvis);
 }
 
 PairRenderer::~PairRenderer() = default;
@@ -124,10 +136,19 @@ render::Image PairRenderer::cell(int k, render::ViewAngle view, bool is_target) 
     floor = p.target_pelvis_rest - p.target_up * glm::dot(p.target_pelvis_rest, p.target_up);
     if (!p.root_rules.in_place) floor += (p.source_to_target * displacement) * (p.pelvis_ratio * p.root_rules.horizontal_scale);
     floor += p.target_up * p.target_floor;
+    floor += m.target_shift[static_cast<size_t>(k)];
   }
   const float aspect = static_cast<float>(m.scene.cell_width) / static_cast<float>(m.scene.cell_height);
   render::Scene scene;
-  scene.camera = render::frame_camera(rig.frame, view, floor, is_target ? m.target_extent : m.source_extent, aspect);
+  // The view is centred on the body's middle along its length rather than on the ground below its
+  // pelvis (a horse's or a stag's pelvis is at its back end), and a body longer than it is tall is
+  // fitted across the image. Its length only: a T-posed character's arm span is not what it shows
+  // while it moves.
+  const render::Footprint& print = is_target ? m.target_footprint : m.source_footprint;
+  const float extent = is_target ? m.target_extent : m.source_extent;
+  floor += glm::normalize(rig.frame.forward) * print.center.x;
+  const glm::vec2 fit = print.size.x > extent ? glm::vec2(print.size.x, 0.0f) : glm::vec2(0.0f);
+  scene.camera = render::frame_camera(rig.frame, view, floor, extent, aspect, 0.12f, fit);
   scene.grid_center = floor;
   scene.grid_up = rig.frame.up;
   scene.grid_spacing = 0.25f * rig.frame.height;

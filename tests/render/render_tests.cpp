@@ -188,6 +188,39 @@ TEST(RenderMeshes, CesiumManHasOneTexturedSkinnedPrimitive) {
   EXPECT_LT(high - low, 1.5f * rest_height(c.skeleton));
 }
 
+// A body longer than it is tall (issue 11: the Quaternius animals) is fitted across the image: every
+// joint and mesh vertex of the Horse in its bind pose lands inside the picture in the side and
+// three-quarter views of a square cell, once the camera knows the footprint; with the height alone,
+// its head and tail fell outside the side view.
+TEST(RenderCamera, ALongBodyFitsAcrossTheImage) {
+  const auto horse = testing::load("quaternius/Horse.glb");
+  const Skeleton& k = horse->character.skeleton;
+  const io::CharacterMeshes meshes = io::read_meshes(horse->character).take();
+  const CanonicalFrame& frame = horse->rig.frame;
+  const render::Footprint print = render::footprint(k, meshes, frame, horse->rig.armature.pelvis);
+  EXPECT_GT(print.size.x, 1.2f * frame.height) << "the Horse is longer than it is tall";
+  const float extent = std::max(frame.height, render::mesh_extent(meshes, frame));
+  const glm::vec3 pelvis(k.bind_world[static_cast<size_t>(horse->rig.armature.pelvis)][3]);
+  glm::vec3 floor = pelvis - frame.up * glm::dot(pelvis - frame.origin, frame.up);
+  auto outside = [&](const render::Camera& c) {
+    const glm::mat4 vp = c.view_projection(1.0f);
+    int out = 0;
+    auto test = [&](const glm::vec3& p) {
+      const glm::vec4 q = vp * glm::vec4(p, 1.0f);
+      out += std::abs(q.x / q.w) > 1.0f || std::abs(q.y / q.w) > 1.0f;
+    };
+    for (const auto& m : k.bind_world) test(glm::vec3(m[3]));
+    for (const auto& p : meshes.primitives)
+      for (const glm::vec3& v : p.positions) test(v);
+    return out;
+  };
+  for (const render::ViewAngle angle : {render::ViewAngle::kSide, render::ViewAngle::kThreeQuarter}) {
+    const glm::vec3 centred = floor + glm::normalize(frame.forward) * print.center.x + glm::normalize(frame.left) * print.center.y;
+    EXPECT_EQ(outside(render::frame_camera(frame, angle, centred, extent, 1.0f, 0.12f, print.size)), 0) << render::view_angle_name(angle);
+  }
+  EXPECT_GT(outside(render::frame_camera(frame, render::ViewAngle::kSide, floor, extent, 1.0f)), 0) << "the height alone cuts it off";
+}
+
 TEST(RenderMeshes, BvhHasNone) {
   const Character c = io::load_character(data_path("cmu_01_01.bvh")).take();
   EXPECT_TRUE(io::read_meshes(c).take().primitives.empty());
