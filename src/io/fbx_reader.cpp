@@ -8,6 +8,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <filesystem>
 #include <limits>
 #include <map>
 #include <set>
@@ -307,8 +308,10 @@ Transform to_transform(const glm::dmat4& m) { return Transform::from_matrix(glm:
 
 class FbxBuilder {
  public:
-  FbxBuilder(const std::string& file, const aiScene& scene, const LoadLimits& limits)
-      : file_(file), scene_(scene), limits_(limits) {}
+  // `folder`: the model's folder, where external textures are looked for (empty: read from memory,
+  // embedded textures only).
+  FbxBuilder(const std::string& file, const aiScene& scene, const LoadOptions& options, std::filesystem::path folder = {})
+      : file_(file), scene_(scene), limits_(options.limits), allow_outside_(options.allow_outside_uris), folder_(std::move(folder)) {}
 
   Character build(const fbx_detail::Header& header) {
     Character ch;
@@ -720,9 +723,12 @@ class FbxBuilder {
   // renderers draw them. A mesh is skinned by its clusters (the four largest weights per vertex,
   // renormalised); a mesh without clusters, or a vertex without weights, follows the nearest joint
   // above the mesh node (the root when there is none). Polygons are split into fans; points and
-  // lines are skipped. Materials give their diffuse colour and opacity; textures are not read.
+  // lines are skipped. Materials give their diffuse colour and opacity, and their base colour
+  // (or diffuse) texture: embedded in the file (Mixamo's "FBX with embedded media"), or a PNG or JPEG
+  // file in the model's folder (base_texture).
   void build_meshes(Character& ch) {
     auto asset = std::make_shared<FbxAsset>();
+    std::map<std::string, int> textures;  // by the material's texture path
     for (unsigned mi = 0; mi < scene_.mNumMeshes; ++mi) {
       const aiMesh* mesh = scene_.mMeshes[mi];
       if (!mesh || !mesh->HasPositions() || mesh->mNumVertices == 0) continue;
@@ -810,10 +816,57 @@ class FbxBuilder {
           prim.base_color = glm::clamp(glm::vec4(diffuse.r, diffuse.g, diffuse.b, 1.0f), 0.0f, 1.0f);
         float opacity = 1.0f;
         if (mat->Get(AI_MATKEY_OPACITY, opacity) == AI_SUCCESS && std::isfinite(opacity)) prim.base_color.a = std::clamp(opacity, 0.0f, 1.0f);
+        if (!prim.uvs.empty()) prim.texture = base_texture(*mat, textures, asset->meshes.images);
       }
       asset->meshes.primitives.push_back(std::move(prim));
     }
     ch.asset = std::move(asset);
+  }
+
+  // The material's base colour texture as an index into `images` (added once per path), or -1: an
+  // embedded PNG or JPEG, else a file in the model's folder, by its relative path when that stays
+  // inside the folder (or anywhere under LoadOptions::allow_outside_uris), else by its file name
+  // there (FBX files often keep the absolute path of the machine they were made on). Raw texel
+  // arrays, other formats and missing files are left out (the material's colour stands).
+  int base_texture(const aiMaterial& mat, std::map<std::string, int>& known, std::vector<EncodedImage>& images) const {
+    aiString path;
+    if (mat.GetTexture(aiTextureType_BASE_COLOR, 0, &path) != AI_SUCCESS && mat.GetTexture(aiTextureType_DIFFUSE, 0, &path) != AI_SUCCESS)
+      return -1;
+    const std::string key = path.C_Str();
+    if (key.empty()) return -1;
+    if (const auto it = known.find(key); it != known.end()) return it->second;
+    int& index = known[key] = -1;
+    std::string bytes;
+    if (const aiTexture* t = scene_.GetEmbeddedTexture(key.c_str())) {
+      if (t->mHeight != 0 || !t->pcData || t->mWidth == 0) return -1;  // raw texels, or nothing
+      if (t->mWidth > limits_.max_buffer_bytes) fail_limit(file_, "embedded texture '" + key + "': its size in bytes", t->mWidth, limits_.max_buffer_bytes, "max_buffer_bytes");
+      bytes.assign(reinterpret_cast<const char*>(t->pcData), t->mWidth);
+    } else if (!folder_.empty()) {
+      std::string name = key;
+      std::replace(name.begin(), name.end(), '\\', '/');
+      std::vector<std::filesystem::path> candidates;
+      const std::filesystem::path relative(name);
+      if (!relative.is_absolute() && name.find(':') == std::string::npos) candidates.push_back(folder_ / relative);
+      if (allow_outside_ && relative.is_absolute()) candidates.push_back(relative);
+      if (relative.has_filename()) candidates.push_back(folder_ / relative.filename());
+      for (const auto& c : candidates) {
+        std::error_code ec;
+        if (!std::filesystem::is_regular_file(c, ec)) continue;
+        if (!allow_outside_ && !resolves_inside(std::filesystem::weakly_canonical(folder_, ec), c)) continue;
+        bytes = read_file_limited(c.string(), limits_.max_buffer_bytes);
+        break;
+      }
+    }
+    const bool png = bytes.size() >= 8 && bytes.compare(0, 8, "\x89PNG\r\n\x1a\n") == 0;
+    const bool jpeg = bytes.size() >= 3 && static_cast<unsigned char>(bytes[0]) == 0xFF && static_cast<unsigned char>(bytes[1]) == 0xD8 &&
+                      static_cast<unsigned char>(bytes[2]) == 0xFF;
+    if (!png && !jpeg) return -1;
+    EncodedImage image;
+    image.mime_type = png ? "image/png" : "image/jpeg";
+    image.bytes.assign(bytes.begin(), bytes.end());
+    images.push_back(std::move(image));
+    index = static_cast<int>(images.size()) - 1;
+    return index;
   }
 
   struct Bone {
@@ -825,6 +878,8 @@ class FbxBuilder {
   const std::string& file_;
   const aiScene& scene_;
   const LoadLimits& limits_;
+  bool allow_outside_ = false;
+  std::filesystem::path folder_;
   std::vector<FlatNode> nodes_;
   std::map<std::string, int> by_name_;
   std::map<int, Bone> bones_;
@@ -839,7 +894,10 @@ class FbxBuilder {
 
 }  // namespace
 
-Result<Character> read_fbx_bytes(std::string_view bytes, const std::string& name, const LoadOptions& options) {
+namespace {
+
+Result<Character> read_fbx_in(std::string_view bytes, const std::string& name, const LoadOptions& options,
+                              const std::filesystem::path& folder) {
   return guarded_result(name, [&]() -> Result<Character> {
     if (bytes.size() > options.limits.max_file_bytes)
       fail_limit(name, "the file size in bytes", bytes.size(), options.limits.max_file_bytes, "max_file_bytes");
@@ -851,7 +909,7 @@ Result<Character> read_fbx_bytes(std::string_view bytes, const std::string& name
     // keys (no $AssimpFbx$ helper nodes); bones kept even without weights; nothing else read.
     importer.SetPropertyBool(AI_CONFIG_IMPORT_FBX_PRESERVE_PIVOTS, false);
     importer.SetPropertyBool(AI_CONFIG_IMPORT_REMOVE_EMPTY_BONES, false);
-    importer.SetPropertyBool(AI_CONFIG_IMPORT_FBX_READ_TEXTURES, false);
+    importer.SetPropertyBool(AI_CONFIG_IMPORT_FBX_READ_TEXTURES, true);  // embedded textures
     importer.SetPropertyBool(AI_CONFIG_IMPORT_FBX_READ_CAMERAS, false);
     importer.SetPropertyBool(AI_CONFIG_IMPORT_FBX_READ_LIGHTS, false);
     importer.SetPropertyBool(AI_CONFIG_IMPORT_FBX_OPTIMIZE_EMPTY_ANIMATION_CURVES, false);
@@ -865,13 +923,21 @@ Result<Character> read_fbx_bytes(std::string_view bytes, const std::string& name
     if (!format.empty() && format.find("FBX") == std::string::npos)
       fail(name, "not an FBX file (assimp read it as '" + format + "')");
     if (!scene->mRootNode) fail(name, "the FBX scene has no root node");
-    return FbxBuilder(name, *scene, options.limits).build(header);
+    return FbxBuilder(name, *scene, options, folder).build(header);
   });
+}
+
+}  // namespace
+
+Result<Character> read_fbx_bytes(std::string_view bytes, const std::string& name, const LoadOptions& options) {
+  return read_fbx_in(bytes, name, options, {});
 }
 
 Result<Character> read_fbx(const std::string& path, const LoadOptions& options) {
   return guarded_result(path, [&]() -> Result<Character> {
-    return read_fbx_bytes(read_file_limited(path, options.limits.max_file_bytes), path, options);
+    std::filesystem::path folder = std::filesystem::path(path).parent_path();
+    if (folder.empty()) folder = ".";
+    return read_fbx_in(read_file_limited(path, options.limits.max_file_bytes), path, options, folder);
   });
 }
 

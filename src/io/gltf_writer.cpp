@@ -220,7 +220,8 @@ int append_raw_accessor(tinygltf::Model& m, const void* data, size_t bytes, int 
 
 // The skeleton document with a character's meshes (io::read_meshes' form: bind-pose world space,
 // skeleton joints) as skinned meshes: one skin over every joint (inverse bind = Skeleton::offset),
-// one mesh node per primitive at the scene's root, one material per primitive (its base colour).
+// one mesh node per primitive at the scene's root, one material per primitive (its base colour and
+// texture; the images embedded in the buffer).
 std::shared_ptr<GltfAsset> mesh_document(const Skeleton& s, const CharacterMeshes& meshes) {
   std::shared_ptr<GltfAsset> asset = skeleton_document(s);
   if (meshes.primitives.empty()) return asset;
@@ -237,6 +238,16 @@ std::shared_ptr<GltfAsset> mesh_document(const Skeleton& s, const CharacterMeshe
   skin.inverseBindMatrices = append_raw_accessor(m, ibm.data(), ibm.size() * sizeof(float), TINYGLTF_COMPONENT_TYPE_FLOAT,
                                                  TINYGLTF_TYPE_MAT4, static_cast<size_t>(s.joint_count()));
   m.skins.push_back(skin);
+  // The images, embedded in the buffer (one texture each, default sampling).
+  for (const EncodedImage& e : meshes.images) {
+    tinygltf::Image image;
+    image.bufferView = append_view(m, e.bytes.data(), e.bytes.size());
+    image.mimeType = e.mime_type.empty() ? "image/png" : e.mime_type;
+    m.images.push_back(image);
+    tinygltf::Texture texture;
+    texture.source = static_cast<int>(m.images.size()) - 1;
+    m.textures.push_back(texture);
+  }
   for (const MeshPrimitive& p : meshes.primitives) {
     if (p.positions.empty() || p.indices.empty()) continue;
     tinygltf::Primitive prim;
@@ -268,6 +279,8 @@ std::shared_ptr<GltfAsset> mesh_document(const Skeleton& s, const CharacterMeshe
     material.pbrMetallicRoughness.metallicFactor = 0.0;
     material.pbrMetallicRoughness.roughnessFactor = 0.8;
     if (p.base_color.a < 1.0f) material.alphaMode = "BLEND";
+    if (p.texture >= 0 && static_cast<size_t>(p.texture) < meshes.images.size() && p.uvs.size() == p.positions.size())
+      material.pbrMetallicRoughness.baseColorTexture.index = p.texture;
     m.materials.push_back(material);
     prim.material = static_cast<int>(m.materials.size()) - 1;
     tinygltf::Mesh mesh;

@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <cstdio>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <limits>
@@ -14,6 +15,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "../test_files.h"
 #include "../test_util.h"
 #include "chainshift/io.h"
 
@@ -182,6 +184,71 @@ TEST(FbxMeshes, AGltfWrittenForAnFbxTargetCarriesItsSkinnedMeshes) {
   for (size_t v = 0; v < a.size(); ++v) worst = std::max(worst, glm::length(a[v] - b[v]) / h);
   std::printf("written and read back: worst skinned vertex %.2e of height\n", worst);
   EXPECT_LE(worst, 1e-5f);
+}
+
+// Textures: CesiumMan's FBX carries its JPEG embedded (Blender's "embed textures", as Mixamo's "FBX
+// with embedded media"): the primitive's base colour texture is the glTF original's image, byte for
+// byte, and a glTF written for the FBX target carries it.
+TEST(FbxTextures, AnEmbeddedTextureIsTheOriginalImage) {
+  const Character fbx = io::read_fbx(data_path("fbx/cesiumman_m.fbx")).take();
+  const io::CharacterMeshes m = io::read_meshes(fbx).take();
+  const std::string jpeg = testing::read_all(data_path("cesiumman/CesiumMan_img0.jpg"));
+  ASSERT_EQ(m.images.size(), 1u);
+  EXPECT_EQ(m.images[0].mime_type, "image/jpeg");
+  EXPECT_EQ(std::string(m.images[0].bytes.begin(), m.images[0].bytes.end()), jpeg);
+  ASSERT_EQ(m.primitives.size(), 1u);
+  EXPECT_EQ(m.primitives[0].texture, 0);
+  testing::TempDir dir;
+  const Clip clip = fbx.clips[0];
+  ASSERT_TRUE(io::write_gltf(fbx, std::span<const Clip>(&clip, 1), dir.file("out.glb")).ok());
+  const io::CharacterMeshes back = io::read_meshes(io::load_character(dir.file("out.glb")).take()).take();
+  ASSERT_EQ(back.images.size(), 1u);
+  EXPECT_EQ(std::string(back.images[0].bytes.begin(), back.images[0].bytes.end()), jpeg);
+  EXPECT_EQ(back.primitives[0].texture, 0);
+}
+
+// An external texture is looked for in the model's folder: by its relative path while that stays
+// inside, else by its file name (an FBX often keeps the absolute path of the machine it was made
+// on); one outside the folder is not read (issue 15's confinement), unless outside files are
+// allowed; a model read from memory reads none. The Fox's ASCII FBX, its texture path rewritten.
+TEST(FbxTextures, ExternalTexturesAreReadFromTheModelsFolderOnly) {
+  const std::string original = testing::read_all(data_path("fbx/fox_m_ascii.fbx"));
+  const std::string png = testing::read_all(data_path("render/cesiumman_walk_0.5s_three_quarter.png"));
+  ASSERT_GT(png.size(), 8u);
+  auto with_texture_path = [&](const std::string& path) {
+    std::string text = original;
+    for (const char* key : {"RelativeFilename: \".\"", "Filename: \"/work/wt2/tests/data/fbx\""}) {
+      for (size_t at = text.find(key); at != std::string::npos; at = text.find(key, at + 1)) {
+        const std::string field = std::string(key).substr(0, std::string(key).find(':'));
+        const std::string value = field + ": \"" + path + "\"";
+        text.replace(at, std::strlen(key), value);
+        at += value.size() - 1;
+      }
+    }
+    return text;
+  };
+  testing::TempDir dir;
+  fs::create_directories(dir.path / "model");
+  auto write = [&](const fs::path& p, const std::string& bytes) {
+    std::ofstream(p, std::ios::binary).write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
+  };
+  write(dir.path / "model" / "fur.png", png);
+  write(dir.path / "secret.png", png);
+  auto images = [&](const std::string& texture_path, bool allow) {
+    write(dir.path / "model" / "fox.fbx", with_texture_path(texture_path));
+    io::LoadOptions options;
+    options.allow_outside_uris = allow;
+    const Character c = io::read_fbx((dir.path / "model" / "fox.fbx").string(), options).take();
+    return io::read_meshes(c).take().images.size();
+  };
+  EXPECT_EQ(images("fur.png", false), 1u) << "relative, inside";
+  EXPECT_EQ(images("C:\\\\Users\\\\artist\\\\fox\\\\fur.png", false), 1u) << "another machine's absolute path: by file name";
+  EXPECT_EQ(images("../secret.png", false), 0u) << "outside the folder";
+  EXPECT_EQ(images("../secret.png", true), 1u) << "outside, allowed";
+  EXPECT_EQ(images("missing.png", false), 0u) << "no such file: the material's colour stands";
+  const std::string bytes = with_texture_path("fur.png");
+  const Character memory = io::load_character(bytes, io::FileKind::kFbx, "fox.fbx").take();
+  EXPECT_EQ(io::read_meshes(memory).take().images.size(), 0u) << "from memory: no folder";
 }
 
 }  // namespace

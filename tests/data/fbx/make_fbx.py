@@ -32,7 +32,7 @@ OUT = os.path.join(ROOT, "tests", "data", "fbx")
 # Blender bakes at, so every baked key falls on a glTF key). Variants: "m" (metres, +Y up),
 # "cm_z" (centimetres, +Z up); "+ascii" also writes the ASCII copy of that variant.
 SOURCES = [
-    ("tests/data/cesiumman/CesiumMan.gltf", "cesiumman", None, ["m"], 24),
+    ("tests/data/cesiumman/CesiumMan.gltf", "cesiumman", None, ["m+embed"], 24),
     ("tests/data/RobotExpressive.glb", "robot", ["Walking"], ["m"], 24),
     ("tests/data/Fox.glb", "fox", ["Run"], ["m+ascii", "cm_z"], 24),
     ("tests/data/kaykit_mannequin/manny_med_mod.gltf", "kaykit_mannequin", None, ["m"], 30),
@@ -96,7 +96,7 @@ def keep_clips(wanted):
     return kept
 
 
-def export(path, cm_z_up):
+def export(path, cm_z_up, embed=False):
     common = dict(
         filepath=path,
         object_types={"ARMATURE", "MESH", "EMPTY"},
@@ -111,8 +111,10 @@ def export(path, cm_z_up):
         bake_anim_force_startend_keying=True,
         bake_anim_step=1.0,
         bake_anim_simplify_factor=0.0,
-        path_mode="STRIP",
-        embed_textures=False,
+        # "+embed" variants carry their textures inside the file (path_mode COPY with embedding, as
+        # Mixamo's "FBX with embedded media"); the others reference none.
+        path_mode="COPY" if embed else "STRIP",
+        embed_textures=embed,
     )
     if cm_z_up:
         bpy.ops.export_scene.fbx(axis_up="Z", axis_forward="-Y", apply_unit_scale=True, apply_scale_options="FBX_SCALE_NONE", **common)
@@ -135,9 +137,9 @@ def main():
             import_gltf(os.path.join(ROOT, source))
             kept = keep_clips(wanted)
             name = stem + ("_cm_z" if cm_z_up else "_m") + ".fbx"
-            export(os.path.join(OUT, name), cm_z_up)
+            export(os.path.join(OUT, name), cm_z_up, "+embed" in variant)
             names = [name]
-            if variant.endswith("+ascii"):
+            if "+ascii" in variant:
                 names.append(name[:-4] + "_ascii.fbx")
                 subprocess.run(["python3", os.path.join(OUT, "fbx_to_ascii.py"), os.path.join(OUT, name), os.path.join(OUT, names[1])],
                                check=True)
