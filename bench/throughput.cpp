@@ -1,7 +1,9 @@
 // Throughput of the retargeting paths against ceilings measured in the same run (issue 6).
 //
-//   throughput [DATA_DIR] [--json] [--min-time SECONDS] [--threads N] [--device NAME]
+//   throughput [DATA_DIR] [--json] [--min-time SECONDS] [--threads N] [--device NAME] [--quick]
 //
+// --quick: rigify_human only, imitation and FABRIK (CPU and GPU), no planting or batch figures:
+// the figures a kernel change is judged by, in a few seconds.
 // --device: only Vulkan devices whose name contains NAME ("llvmpipe"); by default the best one
 // (a discrete GPU before an integrated one before a CPU implementation).
 // DATA_DIR defaults to the repository's tests/data. Workloads, on the bundled data:
@@ -31,6 +33,7 @@
 #include <chrono>
 #include <cstdio>
 #include <cstring>
+#include <ctime>
 #include <functional>
 #include <map>
 #include <memory>
@@ -67,20 +70,36 @@ struct Options {
   double min_time = 1.0;  // seconds per measured figure
   int threads = 0;        // 0 = all cores
   std::string device;     // only Vulkan devices whose name contains this (default: the best one)
+  bool quick = false;     // rigify_human only, imitation and FABRIK, no planting or batch figures
 };
 
 double seconds_since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
 
+// Seconds of CPU time this process has used, every thread (lavapipe's workers included).
+double process_cpu_seconds() {
+  timespec ts{};
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+  return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
+}
+
+// The median process CPU seconds per call of the last time_median(): other processes on a shared
+// machine move it far less than wall time, so it compares kernels when wall times scatter.
+double g_last_cpu_seconds = 0.0;
+
 // Median seconds per call of `fn`, after one warm-up call.
 double time_median(const std::function<void()>& fn, double min_time) {
   fn();
-  std::vector<double> samples;
+  std::vector<double> samples, cpu;
   const auto start = Clock::now();
   while (samples.size() < 3 || seconds_since(start) < min_time) {
+    const double c0 = process_cpu_seconds();
     const auto t0 = Clock::now();
     fn();
     samples.push_back(seconds_since(t0));
+    cpu.push_back(process_cpu_seconds() - c0);
   }
+  std::nth_element(cpu.begin(), cpu.begin() + cpu.size() / 2, cpu.end());
+  g_last_cpu_seconds = cpu[cpu.size() / 2];
   std::nth_element(samples.begin(), samples.begin() + samples.size() / 2, samples.end());
   return samples[samples.size() / 2];
 }
@@ -182,7 +201,7 @@ struct GpuBench {
 // `jobs` jobs of one plan that together cover every frame of `dense` once (job k: frames
 // [k n / jobs, (k + 1) n / jobs)), in one run(). Median seconds per run() and the last run's stats.
 struct GpuTiming {
-  double seconds = 0.0, device_ms = 0.0, upload_ms = 0.0, download_ms = 0.0;
+  double seconds = 0.0, cpu_seconds = 0.0, device_ms = 0.0, upload_ms = 0.0, download_ms = 0.0;
   int submissions = 0;
 };
 GpuTiming time_gpu(GpuBench& g, const RetargetPlan& plan, const DenseClip& dense, int jobs,
@@ -197,6 +216,7 @@ GpuTiming time_gpu(GpuBench& g, const RetargetPlan& plan, const DenseClip& dense
   }
   GpuTiming t;
   t.seconds = time_median([&] { (void)g.retargeter->run(list).take(); }, min_time);
+  t.cpu_seconds = g_last_cpu_seconds;
   const gpu::RunStats& st = g.retargeter->last_run();
   t.device_ms = st.gpu_ms;
   t.upload_ms = st.upload_ms;
@@ -342,8 +362,9 @@ int main(int argc, char** argv) {
     else if (a == "--min-time" && i + 1 < argc) o.min_time = std::stod(argv[++i]);
     else if (a == "--threads" && i + 1 < argc) o.threads = std::stoi(argv[++i]);
     else if (a == "--device" && i + 1 < argc) o.device = argv[++i];
+    else if (a == "--quick") o.quick = true;
     else if (a == "-h" || a == "--help") {
-      std::printf("usage: throughput [DATA_DIR] [--json] [--min-time SECONDS] [--threads N] [--device NAME]\n");
+      std::printf("usage: throughput [DATA_DIR] [--json] [--min-time SECONDS] [--threads N] [--device NAME] [--quick]\n");
       return 0;
     } else if (i == 1 && a.rfind("--", 0) != 0) o.data_dir = a;
     else {
@@ -366,19 +387,22 @@ int main(int argc, char** argv) {
     const Clip& clip = source->character.clips.at(0);
     const DenseClip dense = sample_dense(source->character.skeleton, clip);
     const int sj = dense.joints;
-    const std::vector<Workload> workloads = {
+    std::vector<Workload> workloads = {
         {"imitation", false, Solver::kFabrik},
         {"fabrik", true, Solver::kFabrik},
         {"ccd", true, Solver::kCcd},
         {"jacobian", true, Solver::kJacobian},
     };
+    if (o.quick) workloads.resize(2);
+    std::vector<const char*> targets = {"rigify_human.glb", "cesiumman/CesiumMan.gltf"};
+    if (o.quick) targets.resize(1);
     if (!o.json)
       std::printf("chainshift throughput: %d threads, %.2f s per figure; character-frames/s (cf/s), target joints/s (j/s);\n"
                   "'of copy' = fraction of a same-bytes STREAM copy ceiling with the same threads\n\n",
                   all, o.min_time);
     nlohmann::json cpu = nlohmann::json::array();
     std::map<std::string, std::pair<double, double>> ceilings;  // per target: copy ceiling cf/s, 1 thread and all
-    for (const char* target_file : {"rigify_human.glb", "cesiumman/CesiumMan.gltf"}) {
+    for (const char* target_file : targets) {
       const auto target = load(o.data_dir + "/" + target_file);
       const ChainMapping mapping = match_chains(source->rig, target->rig);
       const std::vector<std::string> limbs = limb_chains(source->rig, target->rig, mapping);
@@ -415,15 +439,17 @@ int main(int argc, char** argv) {
           }
         const RetargetPlan plan = compile_plan(source->rig, target->rig, mapping, settings, &clip).take();
         double rate[2];
+        double cpu_seconds_1 = 0.0;  // process CPU time per clip, 1 thread
         const int counts[2] = {1, all};
         for (int k = 0; k < 2; ++k) {
           const double s = time_median([&] { (void)retarget_clip(plan, dense, counts[k]); }, o.min_time);
+          if (k == 0) cpu_seconds_1 = g_last_cpu_seconds;
           rate[k] = dense.frames / s;
         }
         const double scaling = rate[1] / rate[0];
         if (!o.json) {
-          std::printf("  %-10s 1 thread : %9scf/s %9sj/s  %5.1f%% of copy\n", w.name.c_str(), fmt_rate(rate[0]).c_str(),
-                      fmt_rate(rate[0] * tj).c_str(), 100.0 * rate[0] / ceiling1);
+          std::printf("  %-10s 1 thread : %9scf/s %9sj/s  %5.1f%% of copy; CPU time %.1f ms per clip\n", w.name.c_str(),
+                      fmt_rate(rate[0]).c_str(), fmt_rate(rate[0] * tj).c_str(), 100.0 * rate[0] / ceiling1, cpu_seconds_1 * 1e3);
           std::printf("  %-10s %d threads: %9scf/s %9sj/s  %5.1f%% of copy, scaling %.2fx (%.0f%% of %d)\n", "", all,
                       fmt_rate(rate[1]).c_str(), fmt_rate(rate[1] * tj).c_str(), 100.0 * rate[1] / ceiling_all, scaling,
                       100.0 * scaling / all, all);
@@ -433,6 +459,7 @@ int main(int argc, char** argv) {
                                   {"joints_per_s_1", rate[0] * tj},
                                   {"joints_per_s_all", rate[1] * tj},
                                   {"of_copy_1", rate[0] / ceiling1},
+                                  {"cpu_ms_1", cpu_seconds_1 * 1e3},
                                   {"of_copy_all", rate[1] / ceiling_all},
                                   {"scaling", scaling}};
 #if CHAINSHIFT_HAVE_GPU
@@ -450,9 +477,10 @@ int main(int argc, char** argv) {
               const double device_rate = gt.device_ms > 0 ? dense.frames / (gt.device_ms * 1e-3) : 0.0;
               if (!o.json)
                 std::printf("  %-10s GPU %3d job%s: %9scf/s %9sj/s  %5.1f%% of copy, %.2fx 1-thread CPU; device %scf/s "
-                            "(upload %.1f ms, device %.1f ms, download %.1f ms)\n",
+                            "(upload %.1f ms, device %.1f ms, download %.1f ms); CPU time %.1f ms per clip (%.2fx the 1-thread CPU's)\n",
                             "", jobs, jobs == 1 ? " " : "s", fmt_rate(r).c_str(), fmt_rate(r * tj).c_str(), 100.0 * r / ceiling_all,
-                            r / rate[0], fmt_rate(device_rate).c_str(), gt.upload_ms, gt.device_ms, gt.download_ms);
+                            r / rate[0], fmt_rate(device_rate).c_str(), gt.upload_ms, gt.device_ms, gt.download_ms, gt.cpu_seconds * 1e3,
+                            gt.cpu_seconds / cpu_seconds_1);
               gj[std::to_string(jobs) + "_jobs"] = {{"cfps", r},
                                                    {"joints_per_s", r * tj},
                                                    {"of_copy_all", r / ceiling_all},
@@ -461,6 +489,8 @@ int main(int argc, char** argv) {
                                                    {"upload_ms", gt.upload_ms},
                                                    {"device_ms", gt.device_ms},
                                                    {"download_ms", gt.download_ms},
+                                                   {"cpu_ms", gt.cpu_seconds * 1e3},
+                                                   {"cpu_time_vs_cpu_1", gt.cpu_seconds / cpu_seconds_1},
                                                    {"submissions", gt.submissions}};
             }
             t["workloads"][w.name]["gpu"] = gj;
@@ -472,6 +502,10 @@ int main(int argc, char** argv) {
       if (!o.json) std::printf("\n");
     }
     report["cpu"] = cpu;
+    if (o.quick) {
+      if (o.json) std::printf("%s\n", report.dump(2).c_str());
+      return 0;
+    }
 
     nlohmann::json planting = nlohmann::json::array();
     for (const char* target_file : {"rigify_human.glb", "cesiumman/CesiumMan.gltf"}) {
