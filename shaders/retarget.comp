@@ -21,13 +21,15 @@
 layout(local_size_x_id = 0) in;
 
 // Plan tables of every plan, concatenated. A plan is addressed by its header in plan_i.
-layout(std430, set = 0, binding = 0) readonly buffer PlanF { vec4 plan_f[]; };
-layout(std430, set = 0, binding = 1) readonly buffer PlanI { ivec4 plan_i[]; };
+// Uniform texel buffers (RGBA32F / RGBA32I): lavapipe fetches a texel per lane with one 16-byte
+// load, where a storage buffer's per-lane vec4 costs four scalar loads in a loop over the lanes.
+layout(set = 0, binding = 0) uniform samplerBuffer plan_f_texels;
+layout(set = 0, binding = 1) uniform isamplerBuffer plan_i_texels;
 // Two ivec4 per job: (plan header, source transform base, output transform base, first workgroup),
 // (frame count, source ancestor base, 0, 0).
 layout(std430, set = 0, binding = 2) readonly buffer Jobs { ivec4 jobs[]; };
 // Source local T, R, S per joint per frame: three vec4 each.
-layout(std430, set = 0, binding = 3) readonly buffer SourceLocal { vec4 source_local[]; };
+layout(set = 0, binding = 3) uniform samplerBuffer source_local_texels;
 layout(std430, set = 0, binding = 4) readonly buffer SourceAncestor { mat4 source_ancestor[]; };
 // Target local T, R, S per joint per frame: three vec4 each.
 layout(std430, set = 0, binding = 5) writeonly buffer TargetLocal { vec4 out_local[]; };
@@ -43,6 +45,10 @@ layout(push_constant) uniform Push {
 
 const int kMaxChainNodes = CS_MAX_CHAIN_NODES;
 const int kMaxJoints = CS_MAX_JOINTS;  // per character
+
+vec4 plan_f(int i) { return texelFetch(plan_f_texels, i); }
+ivec4 plan_i(int i) { return texelFetch(plan_i_texels, i); }
+vec4 source_local(int i) { return texelFetch(source_local_texels, i); }
 
 // ---- quaternion and matrix helpers (glm semantics) ----
 
@@ -254,8 +260,8 @@ void solve_jacobian(inout vec3 p[kMaxChainNodes], int m, vec3 goal, float reach,
   }
 }
 
-int packed_int(int base, int k) { return plan_i[base + (k >> 2)][k & 3]; }
-float packed_float(int base, int k) { return plan_f[base + (k >> 2)][k & 3]; }
+int packed_int(int base, int k) { return plan_i(base + (k >> 2))[k & 3]; }
+float packed_float(int base, int k) { return plan_f(base + (k >> 2))[k & 3]; }
 
 // ---- per-invocation state ----
 
@@ -274,7 +280,7 @@ mat4 g_target_ancestor;
 mat4 target_world(int j) { return tw_get(j); }
 
 mat4 parent_world(int j) {
-  const int p = plan_i[g_target_i + CS_TARGET_I_SLOTS * j].x;
+  const int p = plan_i(g_target_i + CS_TARGET_I_SLOTS * j).x;
   return p >= 0 ? tw_get(p) : g_target_ancestor;
 }
 
@@ -283,12 +289,12 @@ mat4 out_matrix(int j) { return trs_matrix(lt[j], lr[j], ls[j]); }
 // refresh_below(): every descendant of `from` (preorder interval) that the rest of the frame reads
 // (the late flag: RetargetPlan::target_world_late), parents first.
 void refresh_below(int from) {
-  const ivec4 a = plan_i[g_target_i + CS_TARGET_I_SLOTS * from];
-  const ivec4 b = plan_i[g_target_i + CS_TARGET_I_SLOTS * from + 1];
+  const ivec4 a = plan_i(g_target_i + CS_TARGET_I_SLOTS * from);
+  const ivec4 b = plan_i(g_target_i + CS_TARGET_I_SLOTS * from + 1);
   const int pre = a.w, pre_end = b.x, last = b.y;
   for (int j = from + 1; j <= last; ++j) {
-    const ivec4 aj = plan_i[g_target_i + CS_TARGET_I_SLOTS * j];
-    if (aj.w <= pre || aj.w > pre_end || plan_i[g_target_i + CS_TARGET_I_SLOTS * j + 1].z == 0) continue;
+    const ivec4 aj = plan_i(g_target_i + CS_TARGET_I_SLOTS * j);
+    if (aj.w <= pre || aj.w > pre_end || plan_i(g_target_i + CS_TARGET_I_SLOTS * j + 1).z == 0) continue;
     tw3[j] = mat4x3(affine_mul(tw_get(aj.x), out_matrix(j)));
   }
 }
@@ -301,10 +307,10 @@ void write_out(int j, vec3 t, vec4 r, vec3 s) {
 
 void follow_controls(int control_i, int control_f, int control_count) {
   for (int c = 0; c < control_count; ++c) {
-    const ivec4 ci = plan_i[control_i + CS_CONTROL_I_SLOTS * c];
+    const ivec4 ci = plan_i(control_i + CS_CONTROL_I_SLOTS * c);
     const int joint = ci.x, limb = ci.y;
     const int f = control_f + CS_CONTROL_F_SLOTS * c;
-    const mat4 rest_relative = mat4(plan_f[f], plan_f[f + 1], plan_f[f + 2], plan_f[f + 3]);
+    const mat4 rest_relative = mat4(plan_f(f), plan_f(f + 1), plan_f(f + 2), plan_f(f + 3));
     const mat4 want = affine_mul(target_world(limb), rest_relative);
     const mat4 pw = parent_world(joint);
     vec3 t, s;
@@ -359,12 +365,12 @@ void main() {
 
   // Plan header (shaders/plan_layout.h).
   const int header = job.x;
-  const ivec4 h0 = plan_i[header + CS_H_COUNTS];
-  const ivec4 h1 = plan_i[header + CS_H_SIZES];
-  const ivec4 h2 = plan_i[header + CS_H_BASE0];
-  const ivec4 h3 = plan_i[header + CS_H_BASE1];
-  const ivec4 h4 = plan_i[header + CS_H_BASE2];
-  const ivec4 h5 = plan_i[header + CS_H_BASE3];
+  const ivec4 h0 = plan_i(header + CS_H_COUNTS);
+  const ivec4 h1 = plan_i(header + CS_H_SIZES);
+  const ivec4 h2 = plan_i(header + CS_H_BASE0);
+  const ivec4 h3 = plan_i(header + CS_H_BASE1);
+  const ivec4 h4 = plan_i(header + CS_H_BASE2);
+  const ivec4 h5 = plan_i(header + CS_H_BASE3);
   const int ns = h0.x, nt = h0.y, target_pelvis = h0.z, source_pelvis = h0.w;
   const bool same_rig = (h1.x & CS_FLAG_SAME_RIG) != 0;
   const bool in_place = (h1.x & CS_FLAG_IN_PLACE) != 0;
@@ -377,15 +383,15 @@ void main() {
   const int target_feet_i = h4.x, source_f = h4.y, chain_f = h4.w;
   const int control_f = h5.x, source_foot_rest_f = h5.y, target_foot_rest_f = h5.z;
 
-  const vec4 M = plan_f[fh + CS_F_SOURCE_TO_TARGET];
-  const vec4 f1 = plan_f[fh + CS_F_SOURCE_ORIGIN];
-  const vec4 f2 = plan_f[fh + CS_F_TARGET_ORIGIN];
-  const vec4 f3 = plan_f[fh + CS_F_SOURCE_PELVIS];
-  const vec4 f4 = plan_f[fh + CS_F_TARGET_PELVIS];
-  const vec4 f5 = plan_f[fh + CS_F_SOURCE_UP];
-  const vec4 f6 = plan_f[fh + CS_F_TARGET_UP];
+  const vec4 M = plan_f(fh + CS_F_SOURCE_TO_TARGET);
+  const vec4 f1 = plan_f(fh + CS_F_SOURCE_ORIGIN);
+  const vec4 f2 = plan_f(fh + CS_F_TARGET_ORIGIN);
+  const vec4 f3 = plan_f(fh + CS_F_SOURCE_PELVIS);
+  const vec4 f4 = plan_f(fh + CS_F_TARGET_PELVIS);
+  const vec4 f5 = plan_f(fh + CS_F_SOURCE_UP);
+  const vec4 f6 = plan_f(fh + CS_F_TARGET_UP);
   const int fa0 = fh + CS_F_TARGET_ANCESTOR;
-  g_target_ancestor = mat4(plan_f[fa0], plan_f[fa0 + 1], plan_f[fa0 + 2], plan_f[fa0 + 3]);
+  g_target_ancestor = mat4(plan_f(fa0), plan_f(fa0 + 1), plan_f(fa0 + 2), plan_f(fa0 + 3));
   const vec3 source_origin = f1.xyz, target_origin = f2.xyz;
   const float height_ratio = f1.w, pelvis_ratio = f2.w;
   const vec3 source_pelvis_rest = f3.xyz, target_pelvis_rest = f4.xyz;
@@ -400,40 +406,40 @@ void main() {
   // Only the joints a frame reads (RetargetPlan::source_fk_joints: drivers, chords, feet, IK ends
   // and their ancestors), as the CPU reference.
   for (int j = 0; j < ns; ++j) {
-    const ivec4 si = plan_i[source_i + CS_SOURCE_I_SLOTS * j];
+    const ivec4 si = plan_i(source_i + CS_SOURCE_I_SLOTS * j);
     if (si.y == 0) continue;
     const int p = si.x;
     const int o = src + CS_TRANSFORM_SLOTS * j;
-    const mat4 local = trs_matrix(source_local[o].xyz, source_local[o + 1], source_local[o + 2].xyz);
+    const mat4 local = trs_matrix(source_local(o).xyz, source_local(o + 1), source_local(o + 2).xyz);
     sw3[j] = mat4x3(affine_mul(p >= 0 ? sw_get(p) : source_anc, local));
   }
 
   // Imitation with target FK; the root (pelvis translation) first.
   for (int j = 0; j < nt; ++j) {
     const int tf = target_f + CS_TARGET_F_SLOTS * j;
-    vec3 t = plan_f[tf].xyz;
-    vec4 r = plan_f[tf + 1];
-    const vec3 s = plan_f[tf + 2].xyz;
-    const ivec4 ti = plan_i[g_target_i + CS_TARGET_I_SLOTS * j];  // parent, driver, chord_to, preorder
+    vec3 t = plan_f(tf).xyz;
+    vec4 r = plan_f(tf + 1);
+    const vec3 s = plan_f(tf + 2).xyz;
+    const ivec4 ti = plan_i(g_target_i + CS_TARGET_I_SLOTS * j);  // parent, driver, chord_to, preorder
     const int d = ti.y;
-    const bool world_used = plan_i[g_target_i + CS_TARGET_I_SLOTS * j + 1].w != 0;
+    const bool world_used = plan_i(g_target_i + CS_TARGET_I_SLOTS * j + 1).w != 0;
     // The parent's world only where it is read: an undriven leaf keeps its rest pose.
     mat4 pw = g_target_ancestor;
     if (ti.x >= 0 && (d >= 0 || j == target_pelvis || world_used)) pw = tw_get(ti.x);
     if (d >= 0) {
       const mat4 swd = sw_get(d);
-      const vec4 sf = plan_f[source_f + CS_SOURCE_F_SLOTS * d];  // bind inverse
+      const vec4 sf = plan_f(source_f + CS_SOURCE_F_SLOTS * d);  // bind inverse
       vec4 delta = qmul(rot_of(swd), sf);
       const int c = ti.z;
       if (c >= 0) {
-        const vec3 chord_rest = plan_f[tf + 3].xyz;
+        const vec3 chord_rest = plan_f(tf + 3).xyz;
         delta = qmul(shortest_arc(qrot(delta, chord_rest), pos_of(sw_get(c)) - pos_of(swd)), delta);
       }
-      const vec4 world_rotation = qmul(qmul(M, delta), plan_f[tf + 4]);
+      const vec4 world_rotation = qmul(qmul(M, delta), plan_f(tf + 4));
       r = qnormalize(qmul(qinv(rot_of(pw)), world_rotation));
-      const int sp = plan_i[source_i + CS_SOURCE_I_SLOTS * d].x;
+      const int sp = plan_i(source_i + CS_SOURCE_I_SLOTS * d).x;
       if (same_rig && sp >= 0) {
-        const vec3 offset = source_local[src + CS_TRANSFORM_SLOTS * d].xyz - plan_f[source_f + CS_SOURCE_F_SLOTS * d + 1].xyz;
+        const vec3 offset = source_local(src + CS_TRANSFORM_SLOTS * d).xyz - plan_f(source_f + CS_SOURCE_F_SLOTS * d + 1).xyz;
         const vec3 world_offset = mat3(sw_get(sp)) * offset;
         t += inverse(mat3(pw)) * (qrot(M, world_offset) * height_ratio);
       }
@@ -476,23 +482,23 @@ void main() {
   float lengths[kMaxChainNodes];
   bool solved = false;
   for (int ci = 0; ci < chain_count; ++ci) {
-    const ivec4 ca = plan_i[chain_i + CS_CHAIN_I_SLOTS * ci];      // first (into ik joints), count, source root, source end
-    const ivec4 cb = plan_i[chain_i + CS_CHAIN_I_SLOTS * ci + 1];  // virtual-end control, iterations, anchor, solve
+    const ivec4 ca = plan_i(chain_i + CS_CHAIN_I_SLOTS * ci);      // first (into ik joints), count, source root, source end
+    const ivec4 cb = plan_i(chain_i + CS_CHAIN_I_SLOTS * ci + 1);  // virtual-end control, iterations, anchor, solve
     if (cb.w == 0) continue;
     const vec4 planted = job2.z == CS_NO_PLANT ? vec4(0.0) : plant[plant_row + ci];
     // A contact-anchored goal is the imitated end itself: unplanted, the chain keeps its imitated pose.
     if (cb.z == CS_ANCHOR_CONTACT && planted.w <= 0.0) continue;
     solved = true;  // as retarget_frame: a chain that keeps its imitated pose solved nothing
-    const vec4 fa = plan_f[chain_f + CS_CHAIN_F_SLOTS * ci];       // length ratio, source end rest height, target end rest height, d
-    const vec4 fb = plan_f[chain_f + CS_CHAIN_F_SLOTS * ci + 1];   // tolerance
+    const vec4 fa = plan_f(chain_f + CS_CHAIN_F_SLOTS * ci);       // length ratio, source end rest height, target end rest height, d
+    const vec4 fb = plan_f(chain_f + CS_CHAIN_F_SLOTS * ci + 1);   // tolerance
     const int first = ca.x, n = ca.y;
     const int virtual_control = cb.x, iterations = cb.y, anchor = cb.z;
     mat4 virtual_rest_relative = mat4(1.0);
     int virtual_limb = -1;
     if (virtual_control >= 0) {
-      virtual_limb = plan_i[control_i + CS_CONTROL_I_SLOTS * virtual_control].y;
+      virtual_limb = plan_i(control_i + CS_CONTROL_I_SLOTS * virtual_control).y;
       const int f = control_f + CS_CONTROL_F_SLOTS * virtual_control;
-      virtual_rest_relative = mat4(plan_f[f], plan_f[f + 1], plan_f[f + 2], plan_f[f + 3]);
+      virtual_rest_relative = mat4(plan_f(f), plan_f(f + 1), plan_f(f + 2), plan_f(f + 3));
     }
     const vec3 rt = pos_of(target_world(packed_int(ik_joint_i, first)));
     const vec3 ts = pos_of(sw_get(ca.w)), rs = pos_of(sw_get(ca.z));
@@ -527,7 +533,7 @@ void main() {
 
     // solve_ik() of ik.cpp (the chain's solver); m bones, points[0..m]. trivial_cases() first, as
     // every CPU solver does: nothing to do, or an unreachable goal (a straight chain toward it).
-    const int solver = plan_i[chain_i + CS_CHAIN_I_SLOTS * ci + 2].x;
+    const int solver = plan_i(chain_i + CS_CHAIN_I_SLOTS * ci + 2).x;
     const int m = n - 1;
     float reach = 0.0;
     for (int q = 0; q < m; ++q) reach += lengths[q];

@@ -39,9 +39,17 @@ struct Push {
 
 glm::vec4 q4(const glm::quat& q) { return {q.x, q.y, q.z, q.w}; }
 
-// A buffer that keeps its contents' capacity and grows by doubling.
+// The bytes a uniform texel buffer of 16-byte texels (RGBA32F / RGBA32I) can address.
+VkDeviceSize texel_range(const Context& ctx) {
+  return static_cast<VkDeviceSize>(ctx.properties().limits.maxTexelBufferElements) * sizeof(glm::vec4);
+}
+
+// A buffer that keeps its contents' capacity and grows by doubling. With a texel format it is read
+// as a uniform texel buffer through `view` (the kernel's inputs), else as a storage buffer.
 struct GrowingBuffer {
   MappedBuffer buffer;
+  BufferViewHandle view;
+  VkFormat texel_format = VK_FORMAT_UNDEFINED;
   bool prefer_device_local = false;
   // True when the buffer was (re)created, so descriptors must be rewritten. Old contents are lost.
   bool reserve(VkDevice device, const Context& ctx, VkDeviceSize bytes) {
@@ -49,16 +57,38 @@ struct GrowingBuffer {
     if (buffer && buffer.size() >= bytes) return false;
     VkDeviceSize size = buffer ? buffer.size() : 256;
     while (size < bytes) size *= 2;
-    // A descriptor spans the whole buffer, so growth stops at the storage buffer range.
-    const VkDeviceSize range = ctx.properties().limits.maxStorageBufferRange;
+    // A descriptor spans the whole buffer, so growth stops at the descriptor's range.
+    const bool texels = texel_format != VK_FORMAT_UNDEFINED;
+    const VkDeviceSize range = texels ? texel_range(ctx) : ctx.properties().limits.maxStorageBufferRange;
     if (size > range) size = std::max(bytes, range);
-    if (size > range) throw Error("a batch buffer of " + std::to_string(bytes) + " bytes exceeds the device's storage buffer range");
-    buffer = MappedBuffer();  // release first: peak memory stays one buffer
-    buffer = MappedBuffer(device, ctx.memory_properties(), ctx.properties().limits, size, VK_BUFFER_USAGE_STORAGE_BUFFER_BIT,
-                          prefer_device_local);
+    if (size > range)
+      throw Error("a batch buffer of " + std::to_string(bytes) + " bytes exceeds the device's " +
+                  (texels ? "texel buffer range (maxTexelBufferElements)" : "storage buffer range"));
+    view = BufferViewHandle();  // the view goes before its buffer
+    buffer = MappedBuffer();    // release first: peak memory stays one buffer
+    buffer = MappedBuffer(device, ctx.memory_properties(), ctx.properties().limits, size,
+                          texels ? VK_BUFFER_USAGE_UNIFORM_TEXEL_BUFFER_BIT : VK_BUFFER_USAGE_STORAGE_BUFFER_BIT, prefer_device_local);
+    if (texels) {
+      auto vi = vk_struct<VkBufferViewCreateInfo>(VK_STRUCTURE_TYPE_BUFFER_VIEW_CREATE_INFO);
+      vi.buffer = buffer.buffer();
+      vi.format = texel_format;
+      vi.offset = 0;
+      vi.range = size / sizeof(glm::vec4) * sizeof(glm::vec4);
+      VkBufferView v = VK_NULL_HANDLE;
+      check(vkCreateBufferView(device, &vi, nullptr, &v), "vkCreateBufferView");
+      view = BufferViewHandle(device, v);
+    }
     return true;
   }
 };
+
+// The kernel reads bindings 0, 1 and 3 (plan tables, source frames) as uniform texel buffers.
+constexpr VkFormat kTexelFormats[7] = {VK_FORMAT_R32G32B32A32_SFLOAT, VK_FORMAT_R32G32B32A32_SINT, VK_FORMAT_UNDEFINED,
+                                       VK_FORMAT_R32G32B32A32_SFLOAT, VK_FORMAT_UNDEFINED,         VK_FORMAT_UNDEFINED,
+                                       VK_FORMAT_UNDEFINED};
+VkDescriptorType descriptor_type(int binding) {
+  return kTexelFormats[binding] != VK_FORMAT_UNDEFINED ? VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER : VK_DESCRIPTOR_TYPE_STORAGE_BUFFER;
+}
 
 }  // namespace
 
@@ -129,6 +159,7 @@ struct VulkanRetargeter::Impl {
     if (!ctx.is_cpu_device()) loop_budget = kGpuLoopBudget;
     if (!options.log) options.log = [](const std::string& m) { std::fprintf(stderr, "chainshift: %s\n", m.c_str()); };
     buffers[0].prefer_device_local = buffers[1].prefer_device_local = true;
+    for (int b = 0; b < kBindings; ++b) buffers[b].texel_format = kTexelFormats[b];
     create_pipeline();
     create_commands();
     for (int b = 0; b < kBindings; ++b) reserve(b, 256);
@@ -164,7 +195,7 @@ struct VulkanRetargeter::Impl {
     for (int b = 0; b < kBindings; ++b) {
       bindings[b] = {};
       bindings[b].binding = static_cast<std::uint32_t>(b);
-      bindings[b].descriptorType = VK_DESCRIPTOR_TYPE_STORAGE_BUFFER;
+      bindings[b].descriptorType = descriptor_type(b);
       bindings[b].descriptorCount = 1;
       bindings[b].stageFlags = VK_SHADER_STAGE_COMPUTE_BIT;
     }
@@ -208,11 +239,12 @@ struct VulkanRetargeter::Impl {
     check(vkCreateComputePipelines(device, ctx.pipeline_cache(), 1, &cp, nullptr, &p), "vkCreateComputePipelines (retarget.comp)");
     pipeline = PipelineHandle(device, p);
 
-    VkDescriptorPoolSize size{VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, kBindings};
+    VkDescriptorPoolSize sizes[2] = {{VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, 0}, {VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER, 0}};
+    for (int b = 0; b < kBindings; ++b) ++sizes[descriptor_type(b) == VK_DESCRIPTOR_TYPE_STORAGE_BUFFER ? 0 : 1].descriptorCount;
     auto dp = vk_struct<VkDescriptorPoolCreateInfo>(VK_STRUCTURE_TYPE_DESCRIPTOR_POOL_CREATE_INFO);
     dp.maxSets = 1;
-    dp.poolSizeCount = 1;
-    dp.pPoolSizes = &size;
+    dp.poolSizeCount = 2;
+    dp.pPoolSizes = sizes;
     VkDescriptorPool pool = VK_NULL_HANDLE;
     check(vkCreateDescriptorPool(device, &dp, nullptr, &pool), "vkCreateDescriptorPool");
     descriptor_pool = DescriptorPoolHandle(device, pool);
@@ -247,6 +279,7 @@ struct VulkanRetargeter::Impl {
 
   void write_descriptors() {
     VkDescriptorBufferInfo infos[kBindings];
+    VkBufferView views[kBindings] = {};
     VkWriteDescriptorSet writes[kBindings];
     for (int b = 0; b < kBindings; ++b) {
       infos[b] = {buffers[b].buffer.buffer(), 0, VK_WHOLE_SIZE};
@@ -255,8 +288,9 @@ struct VulkanRetargeter::Impl {
       writes[b].dstSet = set;
       writes[b].dstBinding = static_cast<std::uint32_t>(b);
       writes[b].descriptorCount = 1;
-      writes[b].descriptorType = VK_DESCRIPTOR_TYPE_STORAGE_BUFFER;
-      writes[b].pBufferInfo = &infos[b];
+      writes[b].descriptorType = descriptor_type(b);
+      if (descriptor_type(b) == VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER) views[b] = buffers[b].view.get(), writes[b].pTexelBufferView = &views[b];
+      else writes[b].pBufferInfo = &infos[b];
     }
     vkUpdateDescriptorSets(device, kBindings, writes, 0, nullptr);
     descriptors_dirty = false;
@@ -520,6 +554,7 @@ struct VulkanRetargeter::Impl {
 
     // Submissions: as many GPU jobs per submission as the buffer limits allow.
     const VkDeviceSize limit = std::min<VkDeviceSize>(ctx.properties().limits.maxStorageBufferRange, VkDeviceSize{1} << 30);
+    const VkDeviceSize texel_limit = std::min(limit, texel_range(ctx));  // the source frames are texels
     // The bytes counted are the bytes stage_chunk() uploads: each job's own source frames and
     // ancestors, its plant table, and its outputs.
     VkDeviceSize src_bytes = 0, anc_bytes = 0, out_bytes = 0, plant_bytes = 0;
@@ -534,10 +569,10 @@ struct VulkanRetargeter::Impl {
         p = static_cast<VkDeviceSize>(r.count) * sizeof(glm::vec4);  // the body's shift
         for (const auto& chain : plan.ik_chains) p += chain.solve ? static_cast<VkDeviceSize>(r.count) * sizeof(glm::vec4) : 0;
       }
-      if (s > limit || a > limit || o > limit || p > limit)
+      if (s > texel_limit || a > limit || o > limit || p > limit)
         throw Error("job " + std::to_string(k) + ": " + std::to_string(std::max({s, a, o, p})) +
-                    " bytes of frames exceed the device's storage buffer range; split the job");
-      if (batch.chunks.empty() || src_bytes + s > limit || anc_bytes + a > limit || out_bytes + o > limit || plant_bytes + p > limit) {
+                    " bytes of frames exceed the device's storage or texel buffer range; split the job");
+      if (batch.chunks.empty() || src_bytes + s > texel_limit || anc_bytes + a > limit || out_bytes + o > limit || plant_bytes + p > limit) {
         batch.chunks.emplace_back();
         src_bytes = anc_bytes = out_bytes = plant_bytes = 0;
       }

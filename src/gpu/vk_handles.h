@@ -61,6 +61,7 @@ class DeviceObject {
 };
 
 using BufferHandle = DeviceObject<VkBuffer, vkDestroyBuffer>;
+using BufferViewHandle = DeviceObject<VkBufferView, vkDestroyBufferView>;
 using MemoryHandle = DeviceObject<VkDeviceMemory, vkFreeMemory>;
 using ShaderModuleHandle = DeviceObject<VkShaderModule, vkDestroyShaderModule>;
 using PipelineHandle = DeviceObject<VkPipeline, vkDestroyPipeline>;

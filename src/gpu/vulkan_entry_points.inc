@@ -116,6 +116,11 @@ extern "C" VKAPI_ATTR VkResult VKAPI_CALL vkCreateBuffer(VkDevice device, const 
   return fn ? fn(device, pCreateInfo, pAllocator, pBuffer) : VK_ERROR_INITIALIZATION_FAILED;
 }
 
+extern "C" VKAPI_ATTR VkResult VKAPI_CALL vkCreateBufferView(VkDevice device, const VkBufferViewCreateInfo* pCreateInfo, const VkAllocationCallbacks* pAllocator, VkBufferView* pView) {
+  static const auto fn = reinterpret_cast<PFN_vkCreateBufferView>(chainshift::gpu::vulkan_symbol("vkCreateBufferView"));
+  return fn ? fn(device, pCreateInfo, pAllocator, pView) : VK_ERROR_INITIALIZATION_FAILED;
+}
+
 extern "C" VKAPI_ATTR VkResult VKAPI_CALL vkCreateCommandPool(VkDevice device, const VkCommandPoolCreateInfo* pCreateInfo, const VkAllocationCallbacks* pAllocator, VkCommandPool* pCommandPool) {
   static const auto fn = reinterpret_cast<PFN_vkCreateCommandPool>(chainshift::gpu::vulkan_symbol("vkCreateCommandPool"));
   return fn ? fn(device, pCreateInfo, pAllocator, pCommandPool) : VK_ERROR_INITIALIZATION_FAILED;
@@ -209,6 +214,11 @@ extern "C" VKAPI_ATTR VkResult VKAPI_CALL vkCreateSwapchainKHR(VkDevice device, 
 extern "C" VKAPI_ATTR void VKAPI_CALL vkDestroyBuffer(VkDevice device, VkBuffer buffer, const VkAllocationCallbacks* pAllocator) {
   static const auto fn = reinterpret_cast<PFN_vkDestroyBuffer>(chainshift::gpu::vulkan_symbol("vkDestroyBuffer"));
   if (fn) fn(device, buffer, pAllocator);
+}
+
+extern "C" VKAPI_ATTR void VKAPI_CALL vkDestroyBufferView(VkDevice device, VkBufferView bufferView, const VkAllocationCallbacks* pAllocator) {
+  static const auto fn = reinterpret_cast<PFN_vkDestroyBufferView>(chainshift::gpu::vulkan_symbol("vkDestroyBufferView"));
+  if (fn) fn(device, bufferView, pAllocator);
 }
 
 extern "C" VKAPI_ATTR void VKAPI_CALL vkDestroyCommandPool(VkDevice device, VkCommandPool commandPool, const VkAllocationCallbacks* pAllocator) {
