@@ -71,6 +71,20 @@
 // IK joints, source feet and target feet: four ints per ivec4; the feet's rest heights (in the
 // feet's order): four floats per vec4.
 
+// ---- kernel variants: the features a pipeline's code holds (specialization constant 1) ----
+// lavapipe runs both sides of every branch (lanes masked off, no jump), so code a plan never needs
+// still costs it: the host builds one pipeline per set of features its plans use, and the kernel
+// leaves out the rest at pipeline creation. CS_FEATURES_ALL is the kernel that runs any plan.
+#define CS_FEATURE_SAME_RIG 1      // RetargetPlan::same_rig: same-rig translation offsets
+#define CS_FEATURE_FOOT_CONTACT 2  // root_rules.foot_contact: grounding the feet
+#define CS_FEATURE_PLANT 4         // a job with a plant table
+#define CS_FEATURE_CONTROLS 8      // control joints
+#define CS_FEATURE_FABRIK 16       // a solving chain of each solver
+#define CS_FEATURE_CCD 32
+#define CS_FEATURE_JACOBIAN 64
+#define CS_FEATURE_IK (CS_FEATURE_FABRIK | CS_FEATURE_CCD | CS_FEATURE_JACOBIAN)
+#define CS_FEATURES_ALL 127
+
 // ---- the batch: per job, CS_JOB_SLOTS ivec4 ----
 // (plan header, source transform base, output transform base, first workgroup);
 // (frame count, source ancestor base, plant base or CS_NO_PLANT, 0)

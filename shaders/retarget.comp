@@ -20,6 +20,15 @@
 // spill the private arrays out of the L2 cache and run at half the speed), 64 on a GPU.
 layout(local_size_x_id = 0) in;
 
+// The features this pipeline holds (CS_FEATURE_*, plan_layout.h), chosen by the host from the plans
+// of its jobs: a branch on a feature the constant leaves out is removed when the pipeline is
+// created, so its code costs nothing (lavapipe executes both sides of every branch it keeps).
+#ifndef CS_FEATURES_DEFAULT
+#define CS_FEATURES_DEFAULT CS_FEATURES_ALL
+#endif
+layout(constant_id = 1) const int kFeatures = CS_FEATURES_DEFAULT;
+bool has(int feature) { return (kFeatures & feature) != 0; }
+
 // Plan tables of every plan, concatenated. A plan is addressed by its header in plan_i.
 // Uniform texel buffers (RGBA32F / RGBA32I): lavapipe fetches a texel per lane with one 16-byte
 // load, where a storage buffer's per-lane vec4 costs four scalar loads in a loop over the lanes.
@@ -335,7 +344,7 @@ void move_pelvis(int target_pelvis, vec3 shift) {
 void ground_feet(int control_i, int control_f, int control_count, int source_feet_i, int source_feet_count,
                  int source_foot_rest_f, int target_feet_i, int target_feet_count, int target_foot_rest_f, vec3 source_up,
                  vec3 target_up, float source_floor, float target_floor, float vertical_ratio, int target_pelvis) {
-  follow_controls(control_i, control_f, control_count);
+  if (has(CS_FEATURE_CONTROLS)) follow_controls(control_i, control_f, control_count);
   float s_low = 3.4e38, t_low = 3.4e38;
   for (int k = 0; k < source_feet_count; ++k)
     s_low = min(s_low, dot(pos_of(sw_get(packed_int(source_feet_i, k))), source_up) - packed_float(source_foot_rest_f, k));
@@ -438,7 +447,7 @@ void main() {
       const vec4 world_rotation = qmul(qmul(M, delta), plan_f(tf + 4));
       r = qnormalize(qmul(qinv(rot_of(pw)), world_rotation));
       const int sp = plan_i(source_i + CS_SOURCE_I_SLOTS * d).x;
-      if (same_rig && sp >= 0) {
+      if (has(CS_FEATURE_SAME_RIG) && same_rig && sp >= 0) {
         const vec3 offset = source_local(src + CS_TRANSFORM_SLOTS * d).xyz - plan_f(source_f + CS_SOURCE_F_SLOTS * d + 1).xyz;
         const vec3 world_offset = mat3(sw_get(sp)) * offset;
         t += inverse(mat3(pw)) * (qrot(M, world_offset) * height_ratio);
@@ -461,19 +470,20 @@ void main() {
   }
 
   // Foot contact: controls first (the robot's feet are controls), then the pelvis moves vertically.
-  if (foot_contact)
+  if (has(CS_FEATURE_FOOT_CONTACT) && foot_contact)
     ground_feet(control_i, control_f, control_count, source_feet_i, source_feet_count, source_foot_rest_f, target_feet_i,
                 target_feet_count, target_foot_rest_f, source_up, target_up, source_floor, target_floor,
                 pelvis_ratio * vertical_scale, target_pelvis);
 
   // Planted feet carry the body (follow_plants): the pelvis moves horizontally by the shift that
   // plant_targets found (the row's last entry), before IK.
-  const int plant_row = job2.z == CS_NO_PLANT ? 0 : job2.z + frame * (chain_count + 1);
-  if (job2.z != CS_NO_PLANT) {
+  const bool planting = has(CS_FEATURE_PLANT) && job2.z != CS_NO_PLANT;
+  const int plant_row = planting ? job2.z + frame * (chain_count + 1) : 0;
+  if (planting) {
     const vec3 shift = plant[plant_row + chain_count].xyz;
     if (shift != vec3(0.0)) {
       move_pelvis(target_pelvis, shift);
-      follow_controls(control_i, control_f, control_count);
+      if (has(CS_FEATURE_CONTROLS)) follow_controls(control_i, control_f, control_count);
     }
   }
 
@@ -481,11 +491,11 @@ void main() {
   vec3 points[kMaxChainNodes];
   float lengths[kMaxChainNodes];
   bool solved = false;
-  for (int ci = 0; ci < chain_count; ++ci) {
+  for (int ci = 0; has(CS_FEATURE_IK) && ci < chain_count; ++ci) {
     const ivec4 ca = plan_i(chain_i + CS_CHAIN_I_SLOTS * ci);      // first (into ik joints), count, source root, source end
     const ivec4 cb = plan_i(chain_i + CS_CHAIN_I_SLOTS * ci + 1);  // virtual-end control, iterations, anchor, solve
     if (cb.w == 0) continue;
-    const vec4 planted = job2.z == CS_NO_PLANT ? vec4(0.0) : plant[plant_row + ci];
+    const vec4 planted = planting ? plant[plant_row + ci] : vec4(0.0);
     // A contact-anchored goal is the imitated end itself: unplanted, the chain keeps its imitated pose.
     if (cb.z == CS_ANCHOR_CONTACT && planted.w <= 0.0) continue;
     solved = true;  // as retarget_frame: a chain that keeps its imitated pose solved nothing
@@ -543,11 +553,11 @@ void main() {
         const vec3 fallback = direction_or(points[m] - points[0], vec3(0, 1, 0));
         const vec3 dir = direction_or(goal - points[0], fallback);
         for (int q = 0; q < m; ++q) points[q + 1] = points[q] + dir * lengths[q];
-      } else if (solver == CS_SOLVER_CCD) {
+      } else if (has(CS_FEATURE_CCD) && solver == CS_SOLVER_CCD) {
         solve_ccd(points, lengths, m, goal, fb.x * reach, iterations);
-      } else if (solver == CS_SOLVER_JACOBIAN) {
+      } else if (has(CS_FEATURE_JACOBIAN) && solver == CS_SOLVER_JACOBIAN) {
         solve_jacobian(points, m, goal, reach, fb.x * reach, iterations);
-      } else {
+      } else if (has(CS_FEATURE_FABRIK)) {
         const float tol = fb.x * reach;
         for (int it = 0; it < iterations; ++it) {
           if (length(points[m] - goal) <= tol) break;
@@ -584,13 +594,13 @@ void main() {
   }
 
   // IK moved the feet: ground them again (a vertical shift of the whole body).
-  if (foot_contact && solved)
+  if (has(CS_FEATURE_FOOT_CONTACT) && foot_contact && solved)
     ground_feet(control_i, control_f, control_count, source_feet_i, source_feet_count, source_foot_rest_f, target_feet_i,
                 target_feet_count, target_foot_rest_f, source_up, target_up, source_floor, target_floor,
                 pelvis_ratio * vertical_scale, target_pelvis);
 
   // Control joints follow their limbs rigidly.
-  follow_controls(control_i, control_f, control_count);
+  if (has(CS_FEATURE_CONTROLS)) follow_controls(control_i, control_f, control_count);
 
   if (!writes) return;
   const int o = job.z * CS_TRANSFORM_SLOTS + frame * nt * CS_TRANSFORM_SLOTS;

@@ -37,6 +37,12 @@ struct Push {
   std::int32_t job_count, first_group, group_count, unused;
 };
 
+// One dispatch: its workgroups and the kernel variant that runs them (CS_FEATURE_* bits).
+struct Pass {
+  Push push;
+  int features = 0;
+};
+
 glm::vec4 q4(const glm::quat& q) { return {q.x, q.y, q.z, q.w}; }
 
 // The bytes a uniform texel buffer of 16-byte texels (RGBA32F / RGBA32I) can address.
@@ -102,6 +108,7 @@ struct VulkanRetargeter::Impl {
     bool gpu = false;
     std::string reason;
     int header = 0;  // plan_i index of the header
+    int features = 0;  // the kernel variant's CS_FEATURE_* bits (planting added per job)
   };
   std::vector<PlanRecord> plans;
   PlanTables tables;  // every GPU plan's packed tables (bindings 0 and 1)
@@ -111,7 +118,8 @@ struct VulkanRetargeter::Impl {
 
   DescriptorSetLayoutHandle set_layout;
   PipelineLayoutHandle pipeline_layout;
-  PipelineHandle pipeline;
+  // One pipeline per kernel variant (CS_FEATURE_* bits, plan_layout.h), created at its first use.
+  std::map<int, PipelineHandle> pipelines;
   DescriptorPoolHandle descriptor_pool;
   VkDescriptorSet set = VK_NULL_HANDLE;  // freed with the pool
   CommandPoolHandle command_pool;
@@ -160,7 +168,7 @@ struct VulkanRetargeter::Impl {
     if (!options.log) options.log = [](const std::string& m) { std::fprintf(stderr, "chainshift: %s\n", m.c_str()); };
     buffers[0].prefer_device_local = buffers[1].prefer_device_local = true;
     for (int b = 0; b < kBindings; ++b) buffers[b].texel_format = kTexelFormats[b];
-    create_pipeline();
+    create_layouts();
     create_commands();
     for (int b = 0; b < kBindings; ++b) reserve(b, 256);
     write_descriptors();
@@ -190,7 +198,7 @@ struct VulkanRetargeter::Impl {
     options.log(m);
   }
 
-  void create_pipeline() {
+  void create_layouts() {
     VkDescriptorSetLayoutBinding bindings[kBindings];
     for (int b = 0; b < kBindings; ++b) {
       bindings[b] = {};
@@ -216,6 +224,12 @@ struct VulkanRetargeter::Impl {
     check(vkCreatePipelineLayout(device, &pl, nullptr, &playout), "vkCreatePipelineLayout");
     pipeline_layout = PipelineLayoutHandle(device, playout);
 
+    create_descriptor_set();
+  }
+
+  // The kernel with the code of `features` only (specialization constant 1), compiled now.
+  VkPipeline pipeline_for(int features) {
+    if (auto it = pipelines.find(features); it != pipelines.end()) return it->second.get();
     const auto code = retarget_shader_spirv();
     auto sm = vk_struct<VkShaderModuleCreateInfo>(VK_STRUCTURE_TYPE_SHADER_MODULE_CREATE_INFO);
     sm.codeSize = code.size_bytes();
@@ -230,14 +244,19 @@ struct VulkanRetargeter::Impl {
     cp.stage.module = module;
     cp.stage.pName = "main";
     // local_size_x (constant_id 0): see the shader. lavapipe reports its vector width as the subgroup size.
-    const VkSpecializationMapEntry entry{0, 0, sizeof(std::uint32_t)};
-    const std::uint32_t local_size = static_cast<std::uint32_t>(workgroup_size);
-    const VkSpecializationInfo spec{1, &entry, sizeof local_size, &local_size};
+    // constant_id 1: the features the variant holds.
+    const VkSpecializationMapEntry entries[2] = {{0, 0, sizeof(std::uint32_t)}, {1, sizeof(std::uint32_t), sizeof(std::int32_t)}};
+    const std::uint32_t values[2] = {static_cast<std::uint32_t>(workgroup_size), static_cast<std::uint32_t>(features)};
+    const VkSpecializationInfo spec{2, entries, sizeof values, values};
     cp.stage.pSpecializationInfo = &spec;
-    cp.layout = playout;
+    cp.layout = pipeline_layout.get();
     VkPipeline p = VK_NULL_HANDLE;
     check(vkCreateComputePipelines(device, ctx.pipeline_cache(), 1, &cp, nullptr, &p), "vkCreateComputePipelines (retarget.comp)");
-    pipeline = PipelineHandle(device, p);
+    return pipelines.emplace(features, PipelineHandle(device, p)).first->second.get();
+  }
+
+  void create_descriptor_set() {
+    const VkDescriptorSetLayout layout = set_layout.get();
 
     VkDescriptorPoolSize sizes[2] = {{VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, 0}, {VK_DESCRIPTOR_TYPE_UNIFORM_TEXEL_BUFFER, 0}};
     for (int b = 0; b < kBindings; ++b) ++sizes[descriptor_type(b) == VK_DESCRIPTOR_TYPE_STORAGE_BUFFER ? 0 : 1].descriptorCount;
@@ -296,15 +315,17 @@ struct VulkanRetargeter::Impl {
     descriptors_dirty = false;
   }
 
-  // The first dispatch of a pipeline compiles it on lavapipe (40-500 ms): do it now, with no work.
+  // The first dispatch of a pipeline compiles it on lavapipe (40-500 ms): the imitation-only
+  // variant now, with no work (a kernel that cannot be built fails create()); the others at the
+  // first run that needs them.
   void warm_up() {
-    submit_own({Push{0, 0, 0, 0}}, 1);
+    submit_own({Pass{Push{0, 0, 0, 0}, 0}}, 1);
     wait();
   }
 
   // Records the pipeline, one dispatch per pass (passes write disjoint outputs: no barrier between
   // them) and a final barrier that makes the outputs visible to the host.
-  void record_commands(VkCommandBuffer cmd, const std::vector<Push>& passes, int groups_of_empty, bool to_host_buffer = false) const {
+  void record_commands(VkCommandBuffer cmd, const std::vector<Pass>& passes, int groups_of_empty, bool to_host_buffer = false) {
     if (passes.empty()) return;  // nothing staged: no dispatch, no descriptor set bound
     if (to_host_buffer) {
       // The host's buffer: earlier commands of the host (reads of the last poses, a fill) come first.
@@ -314,11 +335,13 @@ struct VulkanRetargeter::Impl {
       vkCmdPipelineBarrier(cmd, VK_PIPELINE_STAGE_ALL_COMMANDS_BIT, VK_PIPELINE_STAGE_COMPUTE_SHADER_BIT, 0, 1, &before, 0, nullptr, 0,
                            nullptr);
     }
-    vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, pipeline.get());
     vkCmdBindDescriptorSets(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, pipeline_layout.get(), 0, 1, &set, 0, nullptr);
-    for (const Push& pass : passes) {
-      vkCmdPushConstants(cmd, pipeline_layout.get(), VK_SHADER_STAGE_COMPUTE_BIT, 0, sizeof(Push), &pass);
-      vkCmdDispatch(cmd, static_cast<std::uint32_t>(pass.group_count > 0 ? pass.group_count : groups_of_empty), 1, 1);
+    int bound = -1;
+    for (const Pass& pass : passes) {
+      if (pass.features != bound) vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, pipeline_for(pass.features));
+      bound = pass.features;
+      vkCmdPushConstants(cmd, pipeline_layout.get(), VK_SHADER_STAGE_COMPUTE_BIT, 0, sizeof(Push), &pass.push);
+      vkCmdDispatch(cmd, static_cast<std::uint32_t>(pass.push.group_count > 0 ? pass.push.group_count : groups_of_empty), 1, 1);
     }
     auto mb = vk_struct<VkMemoryBarrier>(VK_STRUCTURE_TYPE_MEMORY_BARRIER);
     mb.srcAccessMask = VK_ACCESS_SHADER_WRITE_BIT;
@@ -334,7 +357,7 @@ struct VulkanRetargeter::Impl {
   }
 
   // Records into the retargeter's own command buffer and submits it on the context's queue.
-  void submit_own(const std::vector<Push>& passes, int groups_of_empty) {
+  void submit_own(const std::vector<Pass>& passes, int groups_of_empty) {
     if (in_flight) wait();
     check(vkResetCommandBuffer(command_buffer, 0), "vkResetCommandBuffer");
     auto bi = vk_struct<VkCommandBufferBeginInfo>(VK_STRUCTURE_TYPE_COMMAND_BUFFER_BEGIN_INFO);
@@ -410,6 +433,11 @@ struct VulkanRetargeter::Impl {
       return index;
     }
     rec.gpu = true;
+    rec.features = (plan.same_rig ? CS_FEATURE_SAME_RIG : 0) | (foot_contact ? CS_FEATURE_FOOT_CONTACT : 0) |
+                   (plan.controls.empty() ? 0 : CS_FEATURE_CONTROLS);
+    for (const auto& chain : plan.ik_chains)
+      if (chain.solve)
+        rec.features |= chain.solver == Solver::kCcd ? CS_FEATURE_CCD : chain.solver == Solver::kJacobian ? CS_FEATURE_JACOBIAN : CS_FEATURE_FABRIK;
     rec.header = pack_plan(plan, tables);
     plans.push_back(std::move(rec));
     return index;
@@ -458,6 +486,9 @@ struct VulkanRetargeter::Impl {
     const DenseClip* source;
     const std::vector<FootContact>* contacts;  // null when they plant nothing on this plan
   };
+
+  // The kernel variant a job runs on: its plan's features, and planting when it has a plant table.
+  int job_features(const Resolved& r) const { return plans[r.plan].features | (r.contacts ? CS_FEATURE_PLANT : 0); }
 
   DenseClip output_for(const Resolved& r) const {
     const RetargetPlan& p = plans[r.plan].plan;
@@ -582,6 +613,9 @@ struct VulkanRetargeter::Impl {
       out_bytes += o;
       plant_bytes += p;
     }
+    // Jobs of one kernel variant next to each other: one pipeline per run of them.
+    for (auto& chunk : batch.chunks)
+      std::stable_sort(chunk.begin(), chunk.end(), [&](size_t a, size_t b) { return job_features(resolved[a]) < job_features(resolved[b]); });
     return batch;
   }
 
@@ -613,7 +647,7 @@ struct VulkanRetargeter::Impl {
   // ---- the host records and submits ----
 
   std::optional<Batch> staged;
-  std::vector<Push> staged_passes;
+  std::vector<Pass> staged_passes;
 
   VkDeviceSize output_bytes(const std::vector<Job>& jobs) const {
     VkDeviceSize bytes = 0;
@@ -653,7 +687,7 @@ struct VulkanRetargeter::Impl {
       descriptors_dirty = true;
     }
     try {
-      staged_passes = batch.chunks.empty() ? std::vector<Push>{} : stage_chunk(batch.resolved, batch.chunks[0]);
+      staged_passes = batch.chunks.empty() ? std::vector<Pass>{} : stage_chunk(batch.resolved, batch.chunks[0]);
     } catch (...) {
       release_host_output();
       throw;
@@ -669,7 +703,7 @@ struct VulkanRetargeter::Impl {
     descriptors_dirty = true;
   }
 
-  void record(VkCommandBuffer cmd) const {
+  void record(VkCommandBuffer cmd) {
     if (!staged) throw Error("VulkanRetargeter::record: nothing staged");
     record_commands(cmd, staged_passes, 1, host_output.has_value());
   }
@@ -701,7 +735,7 @@ struct VulkanRetargeter::Impl {
 
   // Uploads the plans (when new), the job table and the source frames of one submission; returns
   // its passes.
-  std::vector<Push> stage_chunk(const std::vector<Resolved>& resolved, const std::vector<size_t>& chunk) {
+  std::vector<Pass> stage_chunk(const std::vector<Resolved>& resolved, const std::vector<size_t>& chunk) {
     const auto t0 = Clock::now();
     upload_plans();
     // Each job's source frames, in job order (what make_batch() sized the chunk by).
@@ -784,10 +818,21 @@ struct VulkanRetargeter::Impl {
       buffers[6].buffer.flush(0, plant.size() * sizeof(glm::vec4));
     }
 
-    std::vector<Push> passes;
-    for (long long first = 0; first < groups; first += per_pass) {
-      const long long n = std::min(per_pass, groups - first);
-      passes.push_back(Push{static_cast<std::int32_t>(chunk.size()), static_cast<std::int32_t>(first), static_cast<std::int32_t>(n), 0});
+    // Per run of jobs of one kernel variant (make_batch sorted the chunk by variant), its
+    // workgroups in passes of at most per_pass.
+    std::vector<Pass> passes;
+    for (size_t c = 0; c < chunk.size();) {
+      const int features = job_features(resolved[chunk[c]]);
+      const long long run_first = job_table[CS_JOB_SLOTS * c].w;
+      size_t e = c;
+      while (e < chunk.size() && job_features(resolved[chunk[e]]) == features) ++e;
+      const long long run_end = e < chunk.size() ? job_table[CS_JOB_SLOTS * e].w : groups;
+      for (long long first = run_first; first < run_end; first += per_pass) {
+        const long long n = std::min(per_pass, run_end - first);
+        passes.push_back(
+            {Push{static_cast<std::int32_t>(chunk.size()), static_cast<std::int32_t>(first), static_cast<std::int32_t>(n), 0}, features});
+      }
+      c = e;
     }
     stats.passes += static_cast<int>(passes.size());
     stats.submissions += 1;
