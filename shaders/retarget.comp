@@ -308,6 +308,20 @@ void refresh_below(int from) {
   }
 }
 
+// refresh_translations_below(): the same when `from` only moved. Every linear part below it is
+// unchanged, and each translation column is the parent's linear part times the kept local
+// translation plus the parent's translation: the sum affine_mul() forms, at a third of the reads.
+void refresh_translations_below(int from) {
+  const ivec4 a = plan_i(g_target_i + CS_TARGET_I_SLOTS * from);
+  const ivec4 b = plan_i(g_target_i + CS_TARGET_I_SLOTS * from + 1);
+  const int pre = a.w, pre_end = b.x, last = b.y;
+  for (int j = from + 1; j <= last; ++j) {
+    const ivec4 aj = plan_i(g_target_i + CS_TARGET_I_SLOTS * j);
+    if (aj.w <= pre || aj.w > pre_end || plan_i(g_target_i + CS_TARGET_I_SLOTS * j + 1).z == 0) continue;
+    tw3[j][3] = mat3(tw3[aj.x]) * lt[j] + tw3[aj.x][3];
+  }
+}
+
 void write_out(int j, vec3 t, vec4 r, vec3 s) {
   lt[j] = t;
   lr[j] = r;
@@ -338,7 +352,7 @@ void move_pelvis(int target_pelvis, vec3 shift) {
   const mat4 pw = parent_world(target_pelvis);
   lt[target_pelvis] += (inverse(pw) * vec4(shift, 0.0)).xyz;
   tw3[target_pelvis] = mat4x3(affine_mul(pw, out_matrix(target_pelvis)));
-  refresh_below(target_pelvis);
+  refresh_translations_below(target_pelvis);  // as retarget.cpp's move_pelvis
 }
 
 void ground_feet(int control_i, int control_f, int control_count, int source_feet_i, int source_feet_count,
