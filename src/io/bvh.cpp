@@ -864,7 +864,7 @@ std::string write_bvh_text(const Skeleton& skeleton, const DenseClip& dense, con
 
 Result<Character> read_bvh(const std::string& path, const LoadOptions& options) {
   return guarded_result(path, [&]() -> Result<Character> {
-    const MappedFile file(path, options.limits.max_file_bytes);
+    const FileBuffer file(path, options.limits.max_file_bytes);
     return BvhParser(path, file.bytes(), options.limits).parse();
   });
 }

@@ -1,11 +1,12 @@
 #include <fcntl.h>
-#include <sys/mman.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
 #include <algorithm>
 #include <cctype>
+#include <cerrno>
 #include <cstdio>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <memory>
@@ -82,26 +83,34 @@ std::string read_file_limited(const std::string& path, uint64_t max_bytes) {
   return bytes;
 }
 
-MappedFile::MappedFile(const std::string& path, uint64_t max_bytes) {
+FileBuffer::FileBuffer(const std::string& path, uint64_t max_bytes) {
   std::ifstream probe;
   const uintmax_t size = open_limited(path, max_bytes, probe);  // the checks and messages of read_file_limited
   probe.close();
+  if (size == 0) return;
   const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
-  struct stat st {};
-  if (fd >= 0 && ::fstat(fd, &st) == 0 && S_ISREG(st.st_mode) && st.st_size > 0 && static_cast<uintmax_t>(st.st_size) <= size) {
-    void* p = ::mmap(nullptr, static_cast<size_t>(st.st_size), PROT_READ, MAP_PRIVATE | MAP_POPULATE, fd, 0);
-    if (p != MAP_FAILED) {
-      map_ = p;
-      size_ = static_cast<size_t>(st.st_size);
+  if (fd < 0) throw Error(path + ": cannot open the file", ErrorCode::kIo);
+  // Read into a buffer that is not zero-filled first. Never mapped: a mapped file that another
+  // process truncates while it is parsed ends this one with SIGBUS (issue 15: never a crash); a read
+  // sees the bytes the file held, and a file that shrinks reads shorter (the parsers' own checks then
+  // report it truncated).
+  data_.reset(new char[static_cast<size_t>(size)]);
+  size_t done = 0;
+  while (done < size) {
+    const ssize_t n = ::read(fd, data_.get() + done, static_cast<size_t>(size) - done);
+    if (n < 0 && errno == EINTR) continue;
+    if (n < 0) {
+      ::close(fd);
+      throw Error(path + ": read error: " + std::strerror(errno), ErrorCode::kIo);
     }
+    if (n == 0) break;  // the file shrank since its size was read
+    done += static_cast<size_t>(n);
   }
-  if (fd >= 0) ::close(fd);
-  if (!map_ && size > 0) copy_ = read_file_limited(path, max_bytes);
+  ::close(fd);
+  size_ = done;
 }
 
-MappedFile::~MappedFile() {
-  if (map_) ::munmap(map_, size_);
-}
+FileBuffer::~FileBuffer() = default;
 
 void read_file_blocks(const std::string& path, uint64_t max_bytes, const std::function<void(const char*, size_t)>& on_block) {
   std::ifstream in;

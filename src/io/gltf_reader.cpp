@@ -947,7 +947,7 @@ Result<Character> read_gltf(const std::string& path, const LoadOptions& options)
     StringLengthScan scan(path, limits.max_data_uri_bytes);
     // A .gltf is scanned before it is read (block by block, nothing kept); a .glb's JSON chunk once read.
     if (!binary) read_file_blocks(path, limits.max_file_bytes, [&](const char* p, size_t n) { scan.feed(p, n); });
-    const MappedFile file(path, limits.max_file_bytes);
+    const FileBuffer file(path, limits.max_file_bytes);
     const std::string_view bytes = file.bytes();
     std::pair<size_t, size_t> json{0, bytes.size()};
     if (binary) {

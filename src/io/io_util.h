@@ -6,6 +6,7 @@
 #include <filesystem>
 #include <functional>
 #include <new>
+#include <memory>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -50,22 +51,21 @@ void resize_joint_tables(Skeleton& s, size_t n, std::uint8_t deforms = 0);
 // first, so an oversized file is refused before any byte of it is read).
 std::string read_file_limited(const std::string& path, uint64_t max_bytes);
 
-// The same checks, then the whole file mapped read-only (mmap of the page cache, populated at once:
-// no copy, no zero-filled buffer, no page fault per page) for a reader that parses it in place; read
-// into memory instead where it cannot be mapped. A file truncated by another process while it is
-// mapped ends the process with SIGBUS, as it would for any program that maps its input.
-class MappedFile {
+// The same checks, then the whole file read into one buffer that is not zero-filled first (no
+// std::string's memset) for a reader that parses it in place. Not mapped: a mapped input that
+// another process truncates ends the process with SIGBUS. A file that shrinks while it is read
+// gives fewer bytes (the parsers report it truncated); one that grows is read to its first size.
+class FileBuffer {
  public:
-  MappedFile(const std::string& path, uint64_t max_bytes);
-  ~MappedFile();
-  MappedFile(const MappedFile&) = delete;
-  MappedFile& operator=(const MappedFile&) = delete;
-  std::string_view bytes() const { return map_ ? std::string_view(static_cast<const char*>(map_), size_) : std::string_view(copy_); }
+  FileBuffer(const std::string& path, uint64_t max_bytes);
+  ~FileBuffer();
+  FileBuffer(const FileBuffer&) = delete;
+  FileBuffer& operator=(const FileBuffer&) = delete;
+  std::string_view bytes() const { return {data_.get(), size_}; }
 
  private:
-  void* map_ = nullptr;
+  std::unique_ptr<char[]> data_;
   size_t size_ = 0;
-  std::string copy_;  // when mapping fails
 };
 
 // The same checks, then the file's bytes handed to `on_block` 1 MiB at a time through one buffer

@@ -19,6 +19,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "../../src/io/io_util.h"
 #include "../test_util.h"
 #include "chainshift/io.h"
 
@@ -191,6 +192,34 @@ TEST(HostileConfinement, TheOptionAllowsOutsideFilesAndTheWriterStillWritesOnlyI
 }
 
 // ---- Limits ----
+
+// A file truncated by another process while a reader holds its bytes (a batch baker fed a folder
+// that is being rewritten): the bytes the reader parses are its own, read once, so nothing can end
+// the process. They used to be a mapping of the file, and touching a page past the new end of the
+// file raised SIGBUS. The BVH and glTF readers parse these bytes (io::FileBuffer); the same
+// character loads from a file cut to nothing right after it was read.
+TEST(HostileFiles, AFileTruncatedAfterItWasReadCannotCrashTheReader) {
+  const fs::path file = fs::temp_directory_path() / ("chainshift_truncated_" + std::to_string(::getpid()) + ".bvh");
+  fs::copy_file(data_path("cmu_01_01.bvh"), file, fs::copy_options::overwrite_existing);
+  const std::string original = read_all(data_path("cmu_01_01.bvh"));
+  {
+    const io::FileBuffer bytes(file.string(), uint64_t{1} << 30);
+    ASSERT_EQ(::truncate(file.c_str(), 0), 0);
+    // Every page, after the cut.
+    EXPECT_EQ(bytes.bytes().size(), original.size());
+    EXPECT_TRUE(bytes.bytes() == original);
+  }
+  // And the same through a reader: the file is read, then cut, while the character is alive.
+  fs::copy_file(data_path("cmu_01_01.bvh"), file, fs::copy_options::overwrite_existing);
+  const Result<Character> c = io::read_bvh(file.string());
+  ASSERT_TRUE(c.ok()) << c.error().what();
+  ASSERT_EQ(::truncate(file.c_str(), 0), 0);
+  EXPECT_GT(c.value().skeleton.joint_count(), 0);
+  const Result<Character> empty = io::read_bvh(file.string());
+  ASSERT_FALSE(empty.ok());
+  EXPECT_EQ(std::string(empty.error().what()).rfind(file.string(), 0), 0u) << empty.error().what();
+  fs::remove(file);
+}
 
 TEST(HostileLimits, ATwoGigabyteSparseGlbIsRefusedFromItsHeader) {
   TempDir dir;
