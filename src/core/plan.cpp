@@ -171,35 +171,31 @@ ChainGeometry chain_geometry(const Rig& r, const Chain& c) {
       ++g.foot;
     }
   }
-  if (g.foot >= 0) {
-    int knee = -1;
-    for (int i = 0; i < g.foot && knee < 0; ++i)
-      if (poly[first].y - canon(r, g.nodes[static_cast<size_t>(i)].back()).y >= 0.2f * descent) knee = i;
-    if (knee >= 0) {
-      const float knee_drop = poly[first].y - canon(r, g.nodes[static_cast<size_t>(knee)].back()).y;
-      for (int i = 0; i < knee; ++i)
-        if (poly[first].y - canon(r, g.nodes[static_cast<size_t>(i)].back()).y < 0.2f * knee_drop)
-          g.wide_hip_arc = a[index_of(g.nodes[static_cast<size_t>(i)].back())];
-    }
-  }
+  // Knee: the first node before `end` below the chain's first joint by at least a fifth of the
+  // descent (a reverse-jointed or digitigrade leg has a hock after it: George, the animals), or -1.
+  auto drop_of = [&](int i) { return poly[first].y - canon(r, g.nodes[static_cast<size_t>(i)].back()).y; };
+  auto knee_before = [&](int end) {
+    for (int i = 0; i < end; ++i)
+      if (drop_of(i) >= 0.2f * descent) return i;
+    return -1;
+  };
+  // Hip: the arc of the last node before the knee that has not yet dropped a fifth of the knee's
+  // drop, or `none`.
+  auto hip_arc_before = [&](int knee, float none) {
+    float arc = none;
+    for (int i = 0; i < knee; ++i)
+      if (drop_of(i) < 0.2f * drop_of(knee)) arc = a[index_of(g.nodes[static_cast<size_t>(i)].back())];
+    return arc;
+  };
+  if (g.foot >= 0)
+    if (const int knee = knee_before(g.foot); knee >= 0) g.wide_hip_arc = hip_arc_before(knee, -1.0f);
   if (lowest < std::max(0.05f, kPairingFootFraction * descent) && descent >= 0.30f) {
     g.ankle = lowest_third();
     if (g.ankle >= 0) g.ankle_arc = a[index_of(g.nodes[static_cast<size_t>(g.ankle)].back())];
-    // Knee: the first node below the chain's first joint by at least a fifth of the descent, before
-    // the ankle (a reverse-jointed or digitigrade leg has a hock after it: George, the animals).
-    for (int i = 0; i < g.ankle; ++i) {
-      const float drop = poly[first].y - canon(r, g.nodes[i].back()).y;
-      if (drop >= 0.2f * descent) {
-        g.knee = i;
-        g.knee_arc = a[index_of(g.nodes[i].back())];
-        break;
-      }
-    }
+    g.knee = knee_before(g.ankle);
     if (g.knee >= 0) {
-      const float knee_drop = poly[first].y - canon(r, g.nodes[static_cast<size_t>(g.knee)].back()).y;
-      for (int i = 0; i < g.knee; ++i)
-        if (poly[first].y - canon(r, g.nodes[static_cast<size_t>(i)].back()).y < 0.2f * knee_drop)
-          g.hip_arc = a[index_of(g.nodes[static_cast<size_t>(i)].back())];
+      g.knee_arc = a[index_of(g.nodes[static_cast<size_t>(g.knee)].back())];
+      g.hip_arc = hip_arc_before(g.knee, 0.0f);
     }
   }
   return g;
@@ -502,7 +498,7 @@ RetargetPlan compile(const Rig& source, const Rig& target, const ChainMapping& m
       glm::vec3 t = target.frame.direction(world_pos(ts, target.armature.chains[pair.target_chain].joints.back()) - tp);
       // A source pelvis that is a control floating above the back (the Quaternius dinosaurs' Body,
       // 0.3-0.45 of height above their hips) says nothing about the spine's pitch: the line starts at
-      // the spine chain's first joint instead (Apatosaurus -> Horse spine 16.5 -> x deg).
+      // the spine chain's first joint instead (Apatosaurus -> Horse spine 16.5 -> 13.6 deg).
       const Chain& sc = source.armature.chains[pair.source_chain];
       glm::vec3 from = world_pos(ss, plan.source_pelvis);
       if (source.frame.point(from).y - source.frame.point(world_pos(ss, sc.joints.front())).y > kFloatingPelvis)
@@ -617,13 +613,19 @@ RetargetPlan compile(const Rig& source, const Rig& target, const ChainMapping& m
         if (q == ancestor) return n;
       return -1;
     };
+    // Per target joint: its one child so driven (count 1), in one pass over the children.
+    std::vector<int> child_of(static_cast<size_t>(nt), -1), count(static_cast<size_t>(nt), 0);
+    for (int k = 0; k < nt; ++k) {
+      const int j = ts.parents[k];
+      if (j < 0 || !lone[static_cast<size_t>(k)] || plan.driver[k] < 0 || plan.driver[j] < 0) continue;
+      if (levels_below(plan.driver[j], plan.driver[k]) < 2) continue;
+      child_of[static_cast<size_t>(j)] = k;
+      ++count[static_cast<size_t>(j)];
+    }
     for (int j = 0; j < nt; ++j) {
       const int d = plan.driver[j];
-      if (d < 0 || plan.chord_to[j] >= 0 || j == plan.target_pelvis) continue;
-      int child = -1, count = 0;
-      for (int k = j + 1; k < nt; ++k)
-        if (ts.parents[k] == j && lone[static_cast<size_t>(k)] && plan.driver[k] >= 0 && levels_below(d, plan.driver[k]) >= 2) child = k, ++count;
-      if (count != 1) continue;
+      if (d < 0 || plan.chord_to[j] >= 0 || j == plan.target_pelvis || count[static_cast<size_t>(j)] != 1) continue;
+      const int child = child_of[static_cast<size_t>(j)];
       const int to = plan.driver[child];
       const glm::vec3 chord = world_pos(ss, to) - world_pos(ss, d);
       const glm::vec3 bone = world_pos(ts, child) - world_pos(ts, j);

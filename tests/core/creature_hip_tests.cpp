@@ -19,19 +19,29 @@
 namespace chainshift {
 namespace {
 
-TEST(CreatureHips, TheHorsesHipTakesTheApatosaurusHipJointNotItsLevelBone) {
-  const auto apatosaurus = testing::load("quaternius/Apatosaurus.glb");
-  const auto horse = testing::load("quaternius/Horse.glb");
+// The Apatosaurus's Walk onto the Horse, with the default mapping.
+class ApatosaurusOntoHorse : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    const int k = apatosaurus->character.find_clip("Armature|Apatosaurus_Walk");
+    ASSERT_GE(k, 0);
+    walk = &apatosaurus->character.clips[static_cast<size_t>(k)];
+  }
+  ClipWork work(const RetargetSettings& settings = {}) const {
+    return prepare_clip(apatosaurus->rig, horse->rig, mapping, settings, *walk, "source", "target").take();
+  }
+  const std::unique_ptr<testing::Loaded> apatosaurus = testing::load("quaternius/Apatosaurus.glb");
+  const std::unique_ptr<testing::Loaded> horse = testing::load("quaternius/Horse.glb");
+  const ChainMapping mapping = match_chains(apatosaurus->rig, horse->rig);
+  const Clip* walk = nullptr;
+};
+
+TEST_F(ApatosaurusOntoHorse, TheHorsesHipTakesTheApatosaurusHipJointNotItsLevelBone) {
   const Skeleton& ss = apatosaurus->character.skeleton;
   const Skeleton& ts = horse->character.skeleton;
-  const Clip* walk = nullptr;
-  for (const Clip& c : apatosaurus->character.clips)
-    if (c.name == "Armature|Apatosaurus_Walk") walk = &c;
-  ASSERT_NE(walk, nullptr);
-  const ChainMapping m = match_chains(apatosaurus->rig, horse->rig);
   RetargetSettings imitation;  // the pairing alone: no IK moves the legs
   imitation.defaults.ik = IkMode::kOff;
-  const ClipWork work = prepare_clip(apatosaurus->rig, horse->rig, m, imitation, *walk, "source", "target").take();
+  const ClipWork work = this->work(imitation);
   auto driver = [&](const char* target_joint) {
     const int j = ts.find(target_joint);
     EXPECT_GE(j, 0) << target_joint;
@@ -71,15 +81,8 @@ TEST(CreatureHips, TheHorsesHipTakesTheApatosaurusHipJointNotItsLevelBone) {
 // Its hind feet leave their legs too. Held anyway, the Horse's front legs bent 23-37 deg off the
 // source's (the evaluator's front lower legs) and its shoulders 7.6 deg. Contacts of feet that stay on
 // their legs (CMU's, the Stag's Walk) still plant.
-TEST(CreatureHips, AFootThatLeavesItsOwnLegIsNotPlanted) {
-  const auto apatosaurus = testing::load("quaternius/Apatosaurus.glb");
-  const auto horse = testing::load("quaternius/Horse.glb");
-  const Clip* walk = nullptr;
-  for (const Clip& c : apatosaurus->character.clips)
-    if (c.name == "Armature|Apatosaurus_Walk") walk = &c;
-  ASSERT_NE(walk, nullptr);
-  const ChainMapping m = match_chains(apatosaurus->rig, horse->rig);
-  const ClipWork work = prepare_clip(apatosaurus->rig, horse->rig, m, {}, *walk, "source", "target").take();
+TEST_F(ApatosaurusOntoHorse, AFootThatLeavesItsOwnLegIsNotPlanted) {
+  const ClipWork work = this->work();
   const Skeleton& ss = apatosaurus->character.skeleton;
   bool front_contact = false;
   for (const FootContact& c : work.contacts)
@@ -111,15 +114,8 @@ TEST(CreatureHips, AFootThatLeavesItsOwnLegIsNotPlanted) {
 // rest alignment measures the spine's pitch from the spine chain's first joint instead. The
 // Apatosaurus's spine line (Hips -> Neck) onto the Horse's (Back -> Neck1) was 16.5 deg off on every
 // frame.
-TEST(CreatureHips, AFloatingPelvisControlDoesNotTiltTheSpine) {
-  const auto apatosaurus = testing::load("quaternius/Apatosaurus.glb");
-  const auto horse = testing::load("quaternius/Horse.glb");
-  const Clip* walk = nullptr;
-  for (const Clip& c : apatosaurus->character.clips)
-    if (c.name == "Armature|Apatosaurus_Walk") walk = &c;
-  ASSERT_NE(walk, nullptr);
-  const ChainMapping m = match_chains(apatosaurus->rig, horse->rig);
-  const ClipWork work = prepare_clip(apatosaurus->rig, horse->rig, m, {}, *walk, "source", "target").take();
+TEST_F(ApatosaurusOntoHorse, AFloatingPelvisControlDoesNotTiltTheSpine) {
+  const ClipWork work = this->work();
   const DenseClip out = retarget_clip(work.plan, work.frames, 0, &work.contacts).take();
   const DirectionReport r =
       limb_direction_errors(apatosaurus->rig, world_transforms(apatosaurus->character.skeleton, work.frames), {{"spine", "Hips", "Neck"}},
