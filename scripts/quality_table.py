@@ -57,7 +57,7 @@ import json, sys
 import numpy as np
 sys.path.insert(0, sys.argv[1])
 import evaluate as E
-src, tgt, _ = E.load_pair(sys.argv[2], sys.argv[3], max_frames=int(sys.argv[4]))
+src, tgt, _ = E.load_pair(sys.argv[2], sys.argv[3], max_frames=int(sys.argv[4]) or None)
 mapn = E.name_mapper(src.ch.kind, tgt.ch.kind)
 feet = [f for f in E.FEET[src.ch.kind] if src.has(f) and tgt.has(mapn(f))]
 def down(track, names):
@@ -106,7 +106,10 @@ def main():
     ap.add_argument("--out", default=os.path.join(ROOT, "out", "quality"))
     ap.add_argument("--json", default=None, help="also write every evaluator report to this file")
     ap.add_argument("--only", default=None, help="run only the pairs whose label contains this text")
-    ap.add_argument("--max-frames", type=int, default=400, help="evaluate at most N evenly spaced frames (default 400)")
+    # Every frame by default, as the evaluator runs for a user: the slide ratio is a speed over frame
+    # pairs, and 400 frames spaced out over CMU's 2752 measured cmu_01_01 -> RobotExpressive at 1.75
+    # where every frame gives 1.31.
+    ap.add_argument("--max-frames", type=int, default=0, help="evaluate at most N evenly spaced frames (default 0: every frame)")
     ap.add_argument("--retarget-args", default="", help="study only: extra arguments for every retarget (e.g. '--weights median=0,min=1.7')")
     ap.add_argument("--update-readme", action="store_true",
                     help="replace the table between the quality-table markers in README.md with this run's")
@@ -135,7 +138,8 @@ def main():
         info = run([a.exe, "inspect", out, "--json"])
         out_clip = str(len(json.loads(info.stdout)["clips"]) - 1) if info.returncode == 0 else "-1"
         src_arg = src + (":" + clip if clip else "")
-        e = run(["/usr/bin/python3", evaluate, src_arg, out + ":" + out_clip, "--json", "--max-frames", str(a.max_frames)])
+        limit = ["--max-frames", str(a.max_frames)] if a.max_frames > 0 else []
+        e = run(["/usr/bin/python3", evaluate, src_arg, out + ":" + out_clip, "--json"] + limit)
         if e.returncode != 0:
             rows.append((label, kind, None, "evaluate failed: " + (e.stderr.strip().splitlines() or ["?"])[-1]))
             continue

@@ -30,7 +30,7 @@
 #define CS_FLAG_FOOT_CONTACT 4
 
 // ---- plan_f: the float header, CS_FLOAT_HEADER_SLOTS vec4 ----
-#define CS_FLOAT_HEADER_SLOTS 11
+#define CS_FLOAT_HEADER_SLOTS 12
 #define CS_F_SOURCE_TO_TARGET 0  // quaternion (x, y, z, w)
 #define CS_F_SOURCE_ORIGIN 1     // (source origin, height ratio)
 #define CS_F_TARGET_ORIGIN 2     // (target origin, pelvis ratio)
@@ -39,6 +39,7 @@
 #define CS_F_SOURCE_UP 5         // (source up, root_rules.horizontal_scale)
 #define CS_F_TARGET_UP 6         // (target up, root_rules.vertical_scale)
 #define CS_F_TARGET_ANCESTOR 7   // four columns of target_ancestor[0]
+#define CS_F_HIP_LINE 11         // (pelvis_hip_line, pelvis_roll_scale)
 
 // ---- per source joint ----
 #define CS_SOURCE_I_SLOTS 1  // (parent, FK used 0|1: in RetargetPlan::source_fk_joints, 0, 0)

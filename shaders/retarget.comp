@@ -210,6 +210,19 @@ mat3 inverse3(mat3 m) {
 }
 
 // qrot() with every product rounded on its own (no fused multiply-add), as the C++ compiles it.
+// level_hips of retarget.cpp: the pelvis's world rotation with its sideways tilt reduced (the sine
+// of the hip line's angle to the horizontal scaled by hip_line.w, RetargetPlan::pelvis_roll_scale).
+vec4 level_hips(vec4 q, vec4 hip_line, vec3 up) {
+  const vec3 line = qrot(q, hip_line.xyz);
+  const float len = length(line);
+  const vec3 across = line - up * dot(line, up);
+  const float across_len = length(across);
+  if (!(len > 0.0) || !(across_len > 1e-6 * len)) return q;
+  const float sine = hip_line.w * dot(line, up) / len;
+  const vec3 wanted = across / across_len * sqrt(max(0.0, 1.0 - sine * sine)) + up * sine;
+  return qnormalize(qmul(shortest_arc(line, wanted), q));
+}
+
 vec3 qrot_exact(vec4 q, vec3 v) {
   precise vec3 uv = cross(q.xyz, v);
   precise vec3 uuv = cross(q.xyz, uv);
@@ -421,6 +434,7 @@ void main() {
   const float source_floor = f3.w, target_floor = f4.w;
   const vec3 source_up = f5.xyz, target_up = f6.xyz;
   const float horizontal_scale = f5.w, vertical_scale = f6.w;
+  const vec4 hip_line = plan_f(fh + CS_F_HIP_LINE);  // (pelvis_hip_line, pelvis_roll_scale)
 
   const int src = job.y * CS_TRANSFORM_SLOTS + frame * ns * CS_TRANSFORM_SLOTS;
 
@@ -458,7 +472,8 @@ void main() {
         const vec3 chord_rest = plan_f(tf + 3).xyz;
         delta = qmul(shortest_arc(qrot(delta, chord_rest), pos_of(sw_get(c)) - pos_of(swd)), delta);
       }
-      const vec4 world_rotation = qmul(qmul(M, delta), plan_f(tf + 4));
+      vec4 world_rotation = qmul(qmul(M, delta), plan_f(tf + 4));
+      if (j == target_pelvis && hip_line.w != 1.0) world_rotation = level_hips(world_rotation, hip_line, target_up);
       r = qnormalize(qmul(qinv(rot_of(pw)), world_rotation));
       const int sp = plan_i(source_i + CS_SOURCE_I_SLOTS * d).x;
       if (has(CS_FEATURE_SAME_RIG) && same_rig && sp >= 0) {

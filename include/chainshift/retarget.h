@@ -68,6 +68,12 @@ struct RootMotionSettings {
   // moved body puts the foot, and the move fades (half-life 0.25 s) while no foot is planted. The
   // path then follows the target's own strides instead of the source's scaled one.
   bool follow_plants = true;
+  // Hips level with the legs (beyond the method): a target whose hips stand further apart for its
+  // legs' length than the source's (by more than 1.25x) tilts its pelvis sideways by less, so that
+  // the step between its hips is what its legs take up as the source's did (RetargetPlan::
+  // pelvis_roll_scale). Without it a wide-hipped robot copies a walker's 5 deg sway, lifts one hip
+  // 0.04 of its height and stands on one foot. Off: the pelvis turns exactly as the source's.
+  bool level_hips = true;
 };
 
 struct RetargetSettings {
@@ -137,6 +143,12 @@ struct RetargetPlan {
   float pelvis_ratio = 1.0f;
   float source_floor = 0.0f, target_floor = 0.0f;  // heights along up, world units
   glm::mat4 target_pelvis_parent_rest{1.0f};       // world transform of the pelvis's parent at rest
+  // Hip roll: a pelvis whose hips stand further apart for its legs' length than the source's tilts
+  // sideways by less (the sine of the tilt scaled by pelvis_roll_scale), so the vertical step
+  // between its hips is what its legs can take up as the source's legs did. 1 keeps the source's
+  // tilt. pelvis_hip_line: right hip to left hip at rest, in the pelvis's bind frame.
+  float pelvis_roll_scale = 1.0f;
+  glm::vec3 pelvis_hip_line{0.0f};
   // The feet that stand: every leg's ankle (and a virtual end that stands for its foot), with each
   // one's rest height above its character's lowest rest joint. Foot contact measures each from its
   // own rest height, so a chibi ankle at 12 % of height and a human one at 5 % both stand. The ankle,

@@ -2,6 +2,7 @@
 // tables (docs/method.md §4-§5).
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <limits>
 
 #include <glm/gtc/quaternion.hpp>
@@ -96,6 +97,9 @@ constexpr float kMetatarsusDrop = 0.15f;
 // (a leg 15 % longer than rigify_human's stands its ankle at 0.0505 of its height; the animals'
 // paws, at 0.15 of their legs' descent, stay out).
 constexpr float kPairingFootFraction = 0.1f;
+// Hip roll: a target whose hips are as wide for its legs as the source's, within this factor, keeps
+// the source's sideways tilt (RetargetPlan::pelvis_roll_scale).
+constexpr float kHipRollKeep = 0.8f;
 
 // docs/method.md §4 item 3: the polyline (branch point, chain joints, tip), bone midpoints, and the ankle.
 ChainGeometry chain_geometry(const Rig& r, const Chain& c) {
@@ -732,6 +736,48 @@ RetargetPlan compile(const Rig& source, const Rig& target, const ChainMapping& m
     for (int p = pp; p >= 0; p = ts.parents[p]) path.push_back(p);
     for (auto it = path.rbegin(); it != path.rend(); ++it) w = w * ts.rest_local[*it].matrix();
     plan.target_pelvis_parent_rest = w;
+  }
+
+  // Hip roll (RetargetPlan::pelvis_roll_scale): a biped's two leg chains on each side; the hip line
+  // between their first joints, the legs' lengths from hip to goal joint. The vertical step between
+  // the hips is hip width * sin(tilt); the legs imitate the source's directions, so they take up
+  // steps in proportion to their length: the target's tilt keeps step / leg length.
+  {
+    const RetargetPlan::IkChain* legs[2] = {nullptr, nullptr};
+    int count = 0;
+    for (const auto& c : plan.ik_chains)
+      if (c.leg && count++ < 2) legs[count - 1] = &c;
+    if (settings.root.level_hips && count == 2 && plan.target_pelvis >= 0) {
+      auto target_length = [&](const RetargetPlan::IkChain& c) {
+        float l = 0.0f;
+        for (int q = 0; q + 1 < c.count; ++q)
+          l += glm::length(world_pos(ts, plan.ik_joints[c.first + q + 1]) - world_pos(ts, plan.ik_joints[c.first + q]));
+        return l;
+      };
+      auto source_length = [&](const RetargetPlan::IkChain& c) {
+        float l = 0.0f;
+        for (int j = c.source_end; j != c.source_root && j >= 0; j = ss.parents[j])
+          if (ss.parents[j] >= 0) l += glm::length(world_pos(ss, j) - world_pos(ss, ss.parents[j]));
+        return l;
+      };
+      const glm::vec3 hip_t = world_pos(ts, plan.ik_joints[legs[0]->first]) - world_pos(ts, plan.ik_joints[legs[1]->first]);
+      const glm::vec3 hip_s = world_pos(ss, legs[0]->source_root) - world_pos(ss, legs[1]->source_root);
+      const float lt = 0.5f * (target_length(*legs[0]) + target_length(*legs[1]));
+      const float ls = 0.5f * (source_length(*legs[0]) + source_length(*legs[1]));
+      const float wt = glm::length(hip_t - plan.target_up * glm::dot(hip_t, plan.target_up));
+      const float ws = glm::length(hip_s - plan.source_up * glm::dot(hip_s, plan.source_up));
+      if (lt > 0.0f && ls > 0.0f && wt > 1e-6f * target.frame.height && ws > 1e-6f * source.frame.height) {
+        const float scale = (ws / ls) / (wt / lt);
+        if (scale < kHipRollKeep) {
+          plan.pelvis_roll_scale = scale;
+          plan.pelvis_hip_line = glm::inverse(rotation_of(ts.bind_world[plan.target_pelvis])) * hip_t;
+          char note[160];
+          std::snprintf(note, sizeof note, "hips %.2fx as wide for their legs as the source's: the pelvis tilts sideways by %.2f of the source's sine",
+                        1.0f / scale, scale);
+          plan.notes.push_back(note);
+        }
+      }
+    }
   }
 
   // Tables for the evaluation (see RetargetPlan): subtree ranges, rest matrices, the source joints

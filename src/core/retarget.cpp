@@ -231,6 +231,29 @@ inline Q4 shortest_arcs(const V3x4& a, const V3x4& b) {
 // translation offset is 4 V4 (x, y, z, w). Lane k is frame k of the group.
 constexpr int kMatrixFloats = 64, kQuatFloats = 16, kVec4Floats = 16;
 
+// The pelvis's world rotation with its sideways tilt reduced (RetargetPlan::pelvis_roll_scale): the
+// hip line turns about the horizontal axis across it until the sine of its angle to the horizontal
+// is pelvis_roll_scale times what it was.
+inline glm::quat level_hips(const RetargetPlan& plan, const glm::quat& q) {
+  const glm::vec3 up = plan.target_up, line = q * plan.pelvis_hip_line;
+  const float len = glm::length(line);
+  const glm::vec3 across = line - up * glm::dot(line, up);
+  const float flat = glm::length(across);
+  if (!(len > 0.0f) || !(flat > 1e-6f * len)) return q;
+  const float sine = plan.pelvis_roll_scale * glm::dot(line, up) / len;
+  const glm::vec3 wanted = across / flat * std::sqrt(std::max(0.0f, 1.0f - sine * sine)) + up * sine;
+  return glm::normalize(shortest_arc(line, wanted) * q);
+}
+inline Q4 level_hips(const RetargetPlan& plan, const Q4& q) {
+  alignas(16) float w[4], x[4], y[4], z[4];
+  store4(w, q.w), store4(x, q.x), store4(y, q.y), store4(z, q.z);
+  for (int k = 0; k < kLanes; ++k) {
+    const glm::quat l = level_hips(plan, glm::quat(w[k], x[k], y[k], z[k]));
+    w[k] = l.w, x[k] = l.x, y[k] = l.y, z[k] = l.z;
+  }
+  return {load4(w), load4(x), load4(y), load4(z)};
+}
+
 inline V4 at(const float* m, int c, int r) { return load4(m + (4 * c + r) * 4); }
 inline void put(float* m, int c, int r, V4 v) { store4(m + (4 * c + r) * 4, v); }
 inline V3x4 position(const float* m) { return {at(m, 3, 0), at(m, 3, 1), at(m, 3, 2)}; }
@@ -647,7 +670,8 @@ void evaluate_frames(const RetargetPlan& plan, const Transform* const source[kLa
           const V3x4 to = position(source_world(c)), from = position(source_world(d));
           delta = shortest_arcs(delta * broadcast(plan.chord_rest[j]), V3x4{to.x - from.x, to.y - from.y, to.z - from.z}) * delta;
         }
-        const Q4 world_rotation = m * delta * broadcast(plan.post[j]);
+        Q4 world_rotation = m * delta * broadcast(plan.post[j]);
+        if (j == pj && plan.pelvis_roll_scale != 1.0f) world_rotation = level_hips(plan, world_rotation);
         if (parent < 0 && !have_ancestor_rotation) {
           ancestor_inverse_rotation = broadcast(glm::inverse(rot(ancestor)));
           have_ancestor_rotation = true;

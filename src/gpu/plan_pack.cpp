@@ -68,6 +68,7 @@ int pack_plan(const RetargetPlan& plan, PlanTables& t) {
   t.f[fh + CS_F_SOURCE_UP] = glm::vec4(plan.source_up, plan.root_rules.horizontal_scale);
   t.f[fh + CS_F_TARGET_UP] = glm::vec4(plan.target_up, plan.root_rules.vertical_scale);
   for (int c = 0; c < 4; ++c) t.f[fh + CS_F_TARGET_ANCESTOR + c] = plan.target_ancestor[0][c];
+  t.f[fh + CS_F_HIP_LINE] = glm::vec4(plan.pelvis_hip_line, plan.pelvis_roll_scale);
 
   const int source_i = size(t.i);
   std::vector<int> fk_used(ns, 0);
@@ -164,6 +165,7 @@ RetargetPlan unpack_plan(const PlanTables& t, int header) {
   glm::mat4 ancestor;
   for (int c = 0; c < 4; ++c) ancestor[c] = t.f[fh + CS_F_TARGET_ANCESTOR + c];
   p.target_ancestor = {ancestor};
+  p.pelvis_hip_line = glm::vec3(t.f[fh + CS_F_HIP_LINE]), p.pelvis_roll_scale = t.f[fh + CS_F_HIP_LINE].w;
 
   for (int j = 0; j < ns; ++j) {
     p.source_parents.push_back(t.i[source_i + CS_SOURCE_I_SLOTS * j].x);

@@ -187,11 +187,14 @@ class SettingsReader {
         const float v = number_of(value, at);
         if (v < 0.0f) fail(at, "must not be negative");
         (key == "horizontal_scale" ? r.horizontal_scale : r.vertical_scale) = v;
-      } else if (key == "in_place" || key == "foot_contact" || key == "follow_plants") {
+      } else if (key == "in_place" || key == "foot_contact" || key == "follow_plants" || key == "level_hips") {
         if (!value.is_boolean()) fail(at, "must be true or false, not " + std::string(value.type_name()));
-        (key == "in_place" ? r.in_place : key == "foot_contact" ? r.foot_contact : r.follow_plants) = value.get<bool>();
+        (key == "in_place"       ? r.in_place
+         : key == "foot_contact" ? r.foot_contact
+         : key == "level_hips"   ? r.level_hips
+                                 : r.follow_plants) = value.get<bool>();
       } else {
-        fail(at, "unknown key (expected floor, horizontal_scale, vertical_scale, in_place, foot_contact or follow_plants)");
+        fail(at, "unknown key (expected floor, horizontal_scale, vertical_scale, in_place, foot_contact, follow_plants or level_hips)");
       }
     }
     return r;
@@ -266,7 +269,9 @@ std::string settings_to_json(const RetargetSettings& s) {
                         {"horizontal_scale", float_json(s.root.horizontal_scale)},
                         {"vertical_scale", float_json(s.root.vertical_scale)},
                         {"in_place", s.root.in_place},
-                        {"foot_contact", s.root.foot_contact}};
+                        {"foot_contact", s.root.foot_contact},
+                        {"follow_plants", s.root.follow_plants},
+                        {"level_hips", s.root.level_hips}};
   doc["rest_alignment"] = s.alignment == RestAlignment::kNone ? "none" : "align";
   doc["fps"] = float_json(s.fps);
   json contacts = {{"detect",

@@ -246,6 +246,9 @@ PanelResult draw_panel(Session& session, ViewControls& controls, float x, float 
     r.retarget |= ImGui::Checkbox("in place", &root.in_place);
     ImGui::SameLine();
     r.retarget |= ImGui::Checkbox("foot contact", &root.foot_contact);
+    r.retarget |= ImGui::Checkbox("planted feet carry the body", &root.follow_plants);
+    ImGui::SameLine();
+    r.retarget |= ImGui::Checkbox("level hips", &root.level_hips);
     r.retarget |= enum_combo("floor", root.floor, kFloors);
   }
 

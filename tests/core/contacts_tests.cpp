@@ -348,6 +348,62 @@ TEST(Planting, PlantedFeetCarryTheBodyInsteadOfBendingTheLeg) {
   EXPECT_LE(worst_pelvis_jump, worst_free_jump + 0.02f * h);  // the carried body never jumps
 }
 
+// Hips level with the legs (RootMotionSettings::level_hips): RobotExpressive's hips stand 0.42 of its
+// height apart on legs 0.3 long, CMU's 0.11 apart on legs 0.45 long. Copying CMU's 5 deg sideways
+// sway lifted the Robot's higher hip 0.04 of its height and that foot stood in the air for the whole
+// walk (median 0.04 above its rest height; the evaluator counted 81 % of contact frames right). With
+// the tilt scaled, both feet stand on their planted frames within issue 12's 0.02 of height (CMU's
+// own rest pose leaves its right ankle 0.012 of height lower than its left, which is part of what
+// remains); a human-proportioned target (rigify) keeps the source's tilt exactly.
+TEST(Planting, WideHipsTiltLessSoBothPlantedFeetStand) {
+  const auto s = testing::load("cmu_01_01.bvh");
+  const auto t = testing::load("RobotExpressive.glb");
+  const ChainMapping m = match_chains(s->rig, t->rig);
+  RetargetSettings off_settings;
+  off_settings.root.level_hips = false;
+  const ClipWork on = prepare_clip(s->rig, t->rig, m, {}, s->character.clips[0], "cmu", "robot").take();
+  const ClipWork off = prepare_clip(s->rig, t->rig, m, off_settings, s->character.clips[0], "cmu", "robot").take();
+  EXPECT_GT(on.plan.pelvis_roll_scale, 0.1f);
+  EXPECT_LT(on.plan.pelvis_roll_scale, 0.4f);
+  EXPECT_EQ(off.plan.pelvis_roll_scale, 1.0f);
+  const Skeleton& ts = t->character.skeleton;
+  const float h = t->rig.frame.height;
+  // Per planted chain, the median over its full-weight contact frames of the end's height above its
+  // rest height, in heights; the larger of the two legs'.
+  auto worst_median_lift = [&](const ClipWork& w) {
+    const RetargetPlan& plan = w.plan;
+    const DenseClip out = retarget_clip(plan, w.frames, 0, &w.contacts).take();
+    const std::vector<glm::mat4> world = world_transforms(ts, out);
+    float worst = 0.0f;
+    int legs = 0;
+    for (const auto& chain : plan.ik_chains) {
+      if (!chain.plant) continue;
+      ++legs;
+      const int end = plan.ik_joints[chain.first + chain.count - 1];
+      const float rest = glm::dot(glm::vec3(ts.bind_world[end][3]), plan.target_up);
+      std::vector<float> lift;
+      for (const FootContact& c : w.contacts)
+        if (c.joint == chain.source_end)
+          for (int f = c.first; f <= c.last; ++f)
+            lift.push_back((glm::dot(glm::vec3(world[static_cast<size_t>(f) * plan.target_joints + end][3]), plan.target_up) - rest) / h);
+      if (lift.empty()) return 1.0f;
+      std::nth_element(lift.begin(), lift.begin() + static_cast<long>(lift.size() / 2), lift.end());
+      std::printf("  %s: median %.4f\n", chain.name.c_str(), lift[lift.size() / 2]);
+      worst = std::max(worst, std::abs(lift[lift.size() / 2]));
+    }
+    return legs == 2 ? worst : 1.0f;
+  };
+  const float level = worst_median_lift(on), tilted = worst_median_lift(off);
+  std::printf("RobotExpressive, planted feet's median height above rest (worse leg): %.4f of height with level hips "
+              "(roll scale %.2f), %.4f without\n", level, on.plan.pelvis_roll_scale, tilted);
+  EXPECT_LE(level, 0.02f);     // issue 12's ground target (measured: 0.005 left, 0.014 right)
+  EXPECT_GE(tilted, 0.025f);  // the measurement sees the floating foot (measured: 0.040 right)  // the measurement sees the floating foot
+
+  const auto human = testing::load("rigify_human.glb");
+  const ClipWork r = prepare_clip(s->rig, human->rig, match_chains(s->rig, human->rig), {}, s->character.clips[0], "cmu", "rigify").take();
+  EXPECT_EQ(r.plan.pelvis_roll_scale, 1.0f);
+}
+
 }  // namespace
 }  // namespace chainshift
 

@@ -42,6 +42,8 @@ void expect_packed_fields_equal(const RetargetPlan& p, const RetargetPlan& u) {
   EXPECT_EQ(u.source_up, p.source_up);
   EXPECT_EQ(u.target_up, p.target_up);
   EXPECT_EQ(u.target_ancestor, p.target_ancestor);
+  EXPECT_EQ(u.pelvis_roll_scale, p.pelvis_roll_scale);
+  EXPECT_EQ(u.pelvis_hip_line, p.pelvis_hip_line);
   EXPECT_EQ(u.source_parents, p.source_parents);
   expect_same_quats(u.source_bind_inverse, p.source_bind_inverse, "source_bind_inverse");
   EXPECT_EQ(u.source_rest_translation, p.source_rest_translation);

@@ -253,6 +253,8 @@ TEST(Settings, WriterRoundTripsEveryField) {
   s.root.vertical_scale = 1.0f / 3.0f;
   s.root.in_place = true;
   s.root.foot_contact = false;
+  s.root.follow_plants = false;
+  s.root.level_hips = false;
   s.alignment = RestAlignment::kNone;
   s.fps = 29.97f;
   s.contacts.height = 0.021f;
@@ -286,6 +288,8 @@ TEST(Settings, WriterRoundTripsEveryField) {
   EXPECT_EQ(r.root.vertical_scale, s.root.vertical_scale);
   EXPECT_TRUE(r.root.in_place);
   EXPECT_FALSE(r.root.foot_contact);
+  EXPECT_FALSE(r.root.follow_plants);  // the writer had left it out: a saved file turned it back on
+  EXPECT_FALSE(r.root.level_hips);
   EXPECT_EQ(r.alignment, RestAlignment::kNone);
   EXPECT_EQ(r.fps, s.fps);
   EXPECT_EQ(r.contacts.height, s.contacts.height);
