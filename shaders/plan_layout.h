@@ -46,9 +46,10 @@
 #define CS_SOURCE_F_SLOTS 2  // source_bind_inverse (x, y, z, w); (source_rest_translation, 0)
 
 // ---- per target joint ----
-// i: (parent, driver, chord_to, preorder); (preorder end, subtree last, world late, world used)
-#define CS_TARGET_I_SLOTS 2
-// f: (rest translation, 0); rest rotation; (rest scale, 0); (chord_rest, 0); post
+// i: (parent, driver, chord_to, preorder); (preorder end, subtree last, world late, world used);
+//    (chord_from_next, chord_to_next, 0, 0)
+#define CS_TARGET_I_SLOTS 3
+// f: (rest translation, chord_from_t); rest rotation; (rest scale, 0); (chord_rest, chord_to_t); post
 #define CS_TARGET_F_SLOTS 5
 
 // ---- per IK chain (the chains that solve, in the plan's order) ----

@@ -469,8 +469,14 @@ void main() {
       vec4 delta = qmul(rot_of(swd), sf);
       const int c = ti.z;
       if (c >= 0) {
-        const vec3 chord_rest = plan_f(tf + 3).xyz;
-        delta = qmul(shortest_arc(qrot(delta, chord_rest), pos_of(sw_get(c)) - pos_of(swd)), delta);
+        // The chord's ends, each a source joint or a point between it and a neighbour
+        // (RetargetPlan::chord_from_next and chord_to_next, fractions in the .w slots).
+        const vec4 chord_rest = plan_f(tf + 3);
+        const ivec4 next = plan_i(g_target_i + CS_TARGET_I_SLOTS * j + 2);
+        vec3 from = pos_of(swd), to = pos_of(sw_get(c));
+        if (next.x >= 0) from += (pos_of(sw_get(next.x)) - from) * plan_f(tf).w;
+        if (next.y >= 0) to += (pos_of(sw_get(next.y)) - to) * chord_rest.w;
+        delta = qmul(shortest_arc(qrot(delta, chord_rest.xyz), to - from), delta);
       }
       vec4 world_rotation = qmul(qmul(M, delta), plan_f(tf + 4));
       if (j == target_pelvis && hip_line.w != 1.0) world_rotation = level_hips(world_rotation, hip_line, target_up);

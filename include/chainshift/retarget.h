@@ -102,6 +102,10 @@ struct JointPairing {
   // Per target node: 0 when it is left undriven (keeps its rest local transform): a clavicle of an
   // arm whose source has none (the source's first node is already its shoulder).
   std::vector<std::uint8_t> driven;
+  // Node coordinates along each chain, as the pairing compared them (nondecreasing).
+  std::vector<float> target_x, source_x;
+  bool anchored = false;  // legs, arms and hips: coordinates pieced between anchor joints
+  bool trailing = false;  // both chains point backward from their first node to their last (tails)
 };
 
 JointPairing pair_joints(const Rig& source, int source_chain, const Rig& target, int target_chain);
@@ -124,6 +128,12 @@ struct RetargetPlan {
   std::vector<int> driver;        // source joint whose rest-relative rotation drives it, or -1
   std::vector<int> chord_to;      // source joint the chord from the driver goes to, or -1
   std::vector<glm::vec3> chord_rest;        // source rest chord (world), when chord_to >= 0
+  // The chord's ends may lie between two source joints, at the target joints' places along the
+  // chain (the source's polyline resampled at the target's node coordinates): from = P(driver,
+  // chord_from_next, chord_from_t), to = P(chord_to, chord_to_next, chord_to_t), P(a, b, t) =
+  // a + t (b - a) in the source's world; next -1 (and t 0): the joint itself.
+  std::vector<int> chord_from_next, chord_to_next;
+  std::vector<float> chord_from_t, chord_to_t;
   std::vector<glm::quat> post;    // M^-1 * A_j * Rot(B_j): Rot(G_j) = M * Delta' * post[j]
   std::vector<glm::quat> source_bind_inverse;  // per source joint: Rot(B_s)^-1
   // Same rig in two files (same joint names and hierarchy, proportional rest poses): driven joints

@@ -100,6 +100,7 @@ constexpr float kPairingFootFraction = 0.1f;
 // Hip roll: a target whose hips are as wide for its legs as the source's, within this factor, keeps
 // the source's sideways tilt (RetargetPlan::pelvis_roll_scale).
 constexpr float kHipRollKeep = 0.8f;
+constexpr float kTrailing = 0.5f;
 
 // docs/method.md §4 item 3: the polyline (branch point, chain joints, tip), bone midpoints, and the ankle.
 ChainGeometry chain_geometry(const Rig& r, const Chain& c) {
@@ -284,6 +285,15 @@ JointPairing pair_chains(const Rig& source, const Chain& source_chain, int sourc
       D[i * S + k] = cost(i, k) + best;
     }
   }
+  p.target_x = xt;
+  p.source_x = xs;
+  p.anchored = legs || limbs || hips;
+  auto trails = [](const Rig& r, const ChainGeometry& g) {
+    if (g.nodes.size() < 2) return false;
+    const glm::vec3 chord = r.frame.direction(world_pos(*r.skeleton, g.nodes.back().back()) - world_pos(*r.skeleton, g.nodes.front().back()));
+    return chord.z < -kTrailing * glm::length(chord);
+  };
+  p.trailing = trails(source, gs) && trails(target, gt);
   p.source_node.assign(T, 0);
   size_t limit = S;
   for (size_t i = T; i-- > 0;) {
@@ -453,6 +463,10 @@ RetargetPlan compile(const Rig& source, const Rig& target, const ChainMapping& m
   plan.driver.assign(nt, -1);
   plan.chord_to.assign(nt, -1);
   plan.chord_rest.assign(nt, glm::vec3(0.0f));
+  plan.chord_from_next.assign(nt, -1);
+  plan.chord_to_next.assign(nt, -1);
+  plan.chord_from_t.assign(nt, 0.0f);
+  plan.chord_to_t.assign(nt, 0.0f);
   plan.post.assign(nt, glm::quat(1, 0, 0, 0));
   plan.source_bind_inverse.resize(ss.joint_count());
   for (int j = 0; j < ss.joint_count(); ++j) plan.source_bind_inverse[j] = glm::inverse(rotation_of(ss.bind_world[j]));
@@ -533,15 +547,45 @@ RetargetPlan compile(const Rig& source, const Rig& target, const ChainMapping& m
     const JointPairing jp = pair_chains(source, sc, chain_side(source, pair.source_chain), target, tc,
                                         chain_side(target, pair.target_chain));
     const size_t T = jp.target_nodes.size();
+    // The source's polyline at target node i's coordinate, as a point between the joint of source
+    // node `base` and a neighbouring node's joint: (neighbour joint or -1, fraction).
+    auto resampled = [&](size_t i, size_t base) -> std::pair<int, float> {
+      if (jp.anchored) return {-1, 0.0f};
+      // Coordinates from each chain's first node to its last (the bone from the branch point into
+      // the chain is not part of the shape the chords resample).
+      auto from_first = [&](const std::vector<float>& v, size_t k) {
+        if (!jp.trailing) return v[k];
+        const float span = v.back() - v.front();
+        return span > 1e-6f ? (v[k] - v.front()) / span : 0.0f;
+      };
+      std::vector<float> xs(jp.source_x.size());
+      for (size_t k = 0; k < xs.size(); ++k) xs[k] = from_first(jp.source_x, k);
+      const float x = from_first(jp.target_x, i), xb = xs[base];
+      if (x > xb && base + 1 < xs.size() && xs[base + 1] > xb && x < xs[base + 1] + 1e-6f)
+        return {jp.source_nodes[base + 1].back(), std::min(1.0f, (x - xb) / (xs[base + 1] - xb))};
+      if (x < xb && base > 0 && xs[base - 1] < xb && x > xs[base - 1] - 1e-6f)
+        return {jp.source_nodes[base - 1].back(), std::min(1.0f, (xb - x) / (xb - xs[base - 1]))};
+      return {-1, 0.0f};
+    };
     for (size_t i = 0; i < T; ++i) {
       if (!jp.driven[i]) continue;
       const auto& src_node = jp.source_nodes[jp.source_node[i]];
       const int d = src_node.back();
       int chord = -1;
-      if (i + 1 < T && jp.source_node[i + 1] != jp.source_node[i]) chord = jp.source_nodes[jp.source_node[i + 1]].back();
+      std::pair<int, float> from{-1, 0.0f}, to{-1, 0.0f};
+      if (i + 1 < T) {
+        from = resampled(i, static_cast<size_t>(jp.source_node[i]));
+        to = resampled(i + 1, static_cast<size_t>(jp.source_node[i + 1]));
+        if (jp.source_node[i + 1] != jp.source_node[i] || from.first >= 0 || to.first >= 0)
+          chord = jp.source_nodes[jp.source_node[i + 1]].back();
+      }
+      auto at = [&](int joint, const std::pair<int, float>& p) {
+        const glm::vec3 a = world_pos(ss, joint);
+        return p.first >= 0 ? a + p.second * (world_pos(ss, p.first) - a) : a;
+      };
       glm::vec3 source_dir;
       if (chord >= 0) {
-        source_dir = world_pos(ss, chord) - world_pos(ss, d);
+        source_dir = at(chord, to) - at(d, from);
       } else {
         const size_t sn = static_cast<size_t>(jp.source_node[i]);
         source_dir = rest_direction(source, jp.source_nodes, sn, d, nullptr);
@@ -549,9 +593,11 @@ RetargetPlan compile(const Rig& source, const Rig& target, const ChainMapping& m
       for (int j : jp.target_nodes[i]) {
         if (j == tc.virtual_end) continue;  // follows its limb, never driven on its own
         plan.driver[j] = d;
-        if (chord >= 0 && glm::length(world_pos(ss, chord) - world_pos(ss, d)) > 1e-6f * source.frame.height) {
+        if (chord >= 0 && glm::length(source_dir) > 1e-6f * source.frame.height) {
           plan.chord_to[j] = chord;
-          plan.chord_rest[j] = world_pos(ss, chord) - world_pos(ss, d);
+          plan.chord_rest[j] = source_dir;
+          plan.chord_from_next[j] = from.first, plan.chord_from_t[j] = from.second;
+          plan.chord_to_next[j] = to.first, plan.chord_to_t[j] = to.second;
         }
         const glm::vec3 source_dir_canonical = source.frame.direction(source_dir);
         const glm::vec3 target_dir = rest_direction(target, jp.target_nodes, i, j, &source_dir_canonical);
@@ -701,6 +747,8 @@ RetargetPlan compile(const Rig& source, const Rig& target, const ChainMapping& m
     // Translations travel with the rotations, so the chord swing (which stands in for them) would
     // count the same stretch twice.
     std::fill(plan.chord_to.begin(), plan.chord_to.end(), -1);
+    std::fill(plan.chord_from_next.begin(), plan.chord_from_next.end(), -1);
+    std::fill(plan.chord_to_next.begin(), plan.chord_to_next.end(), -1);
     plan.notes.push_back("source and target are the same rig: joint translations are transferred too");
   }
 
@@ -797,6 +845,8 @@ RetargetPlan compile(const Rig& source, const Rig& target, const ChainMapping& m
       need(d);
       driver[d] = 1;
       need(plan.chord_to[j]);
+      need(plan.chord_from_next[j]);
+      need(plan.chord_to_next[j]);
       if (plan.same_rig) need(plan.source_parents[d]);
     }
     need(plan.source_pelvis);
@@ -884,7 +934,8 @@ Status validate(const RetargetPlan& p) {
   if (!sized(p.source_parents, ns) || !sized(p.source_bind_inverse, ns) || !sized(p.source_rest_translation, ns))
     return bad("source tables do not have source_joints entries");
   if (!sized(p.target_parents, nt) || !sized(p.target_rest_local, nt) || !sized(p.driver, nt) || !sized(p.chord_to, nt) ||
-      !sized(p.chord_rest, nt) || !sized(p.post, nt))
+      !sized(p.chord_rest, nt) || !sized(p.post, nt) || !sized(p.chord_from_next, nt) || !sized(p.chord_to_next, nt) ||
+      !sized(p.chord_from_t, nt) || !sized(p.chord_to_t, nt))
     return bad("target tables do not have target_joints entries");
   if (!sized(p.target_preorder, nt) || !sized(p.target_preorder_end, nt) || !sized(p.target_subtree_last, nt) ||
       !sized(p.target_rest_matrix, nt) || !sized(p.target_rotation_used, nt) || !sized(p.target_world_used, nt) ||
@@ -899,6 +950,9 @@ Status validate(const RetargetPlan& p) {
     if (p.target_parents[j] >= j || p.target_parents[j] < -1) return bad(joint + " is stored before its parent");
     if (p.driver[j] < -1 || p.driver[j] >= ns || p.chord_to[j] < -1 || p.chord_to[j] >= ns) return bad(joint + ": driver out of range");
     if (p.chord_to[j] >= 0 && p.driver[j] < 0) return bad(joint + ": a chord without a driver");
+    if (p.chord_from_next[j] < -1 || p.chord_from_next[j] >= ns || p.chord_to_next[j] < -1 || p.chord_to_next[j] >= ns)
+      return bad(joint + ": chord end out of range");
+    if ((p.chord_from_next[j] >= 0 || p.chord_to_next[j] >= 0) && p.chord_to[j] < 0) return bad(joint + ": a chord end without a chord");
     if (p.target_subtree_last[j] < j || p.target_subtree_last[j] >= nt || p.target_preorder[j] < 0 ||
         p.target_preorder_end[j] < p.target_preorder[j] || p.target_preorder_end[j] >= nt)
       return bad(joint + ": subtree tables out of range");

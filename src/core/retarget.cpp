@@ -667,7 +667,15 @@ void evaluate_frames(const RetargetPlan& plan, const Transform* const source[kLa
         Q4 delta = load_quat(l.source_delta + d * kQuatFloats);
         const int c = plan.chord_to[j];
         if (c >= 0) {
-          const V3x4 to = position(source_world(c)), from = position(source_world(d));
+          V3x4 to = position(source_world(c)), from = position(source_world(d));
+          auto toward = [&](V3x4& p, int next, float t) {
+            if (next < 0) return;
+            const V3x4 q = position(source_world(next));
+            const V4 w(t);
+            p = V3x4{p.x + (q.x - p.x) * w, p.y + (q.y - p.y) * w, p.z + (q.z - p.z) * w};
+          };
+          toward(from, plan.chord_from_next[j], plan.chord_from_t[j]);
+          toward(to, plan.chord_to_next[j], plan.chord_to_t[j]);
           delta = shortest_arcs(delta * broadcast(plan.chord_rest[j]), V3x4{to.x - from.x, to.y - from.y, to.z - from.z}) * delta;
         }
         Q4 world_rotation = m * delta * broadcast(plan.post[j]);
@@ -852,18 +860,24 @@ constexpr float kFollowHalfLife = 0.25f;
 // Whether the contact's foot leaves the source joint whose chord leads to it (the leg's last joint)
 // by more than kPlantMaxDetach of their rest distance on any frame of the contact.
 bool leaves_its_leg(const RetargetPlan& plan, const DenseClip& source, const FootContact& c) {
-  int leg = -1;
-  float rest = 0.0f;
-  for (int j = 0; j < plan.target_joints && leg < 0; ++j)
-    if (plan.chord_to[j] == c.joint && plan.driver[j] >= 0) leg = plan.driver[j], rest = glm::length(plan.chord_rest[j]);
-  if (leg < 0 || rest <= 0.0f) return false;
+  int chord = -1;
+  for (int j = 0; j < plan.target_joints && chord < 0; ++j)
+    if (plan.chord_to[j] == c.joint && plan.chord_to_next[j] < 0 && plan.driver[j] >= 0) chord = j;
+  const float rest = chord >= 0 ? glm::length(plan.chord_rest[chord]) : 0.0f;
+  if (chord < 0 || rest <= 0.0f) return false;
   auto world_position = [&](int f, int joint) {
     glm::mat4 m(1.0f);
     for (int j = joint; j >= 0; j = plan.source_parents[j]) m = source.frame(f)[j].matrix() * m;
     return glm::vec3(source.ancestor_world[f] * m[3]);
   };
+  // The chord's start (the leg's last joint, or a point between it and its neighbour).
+  auto leg = [&](int f) {
+    const glm::vec3 a = world_position(f, plan.driver[chord]);
+    const int next = plan.chord_from_next[chord];
+    return next >= 0 ? a + plan.chord_from_t[chord] * (world_position(f, next) - a) : a;
+  };
   for (int f = c.first; f <= c.last; ++f)
-    if (std::abs(glm::length(world_position(f, c.joint) - world_position(f, leg)) - rest) > kPlantMaxDetach * rest) return true;
+    if (std::abs(glm::length(world_position(f, c.joint) - leg(f)) - rest) > kPlantMaxDetach * rest) return true;
   return false;
 }
 
@@ -925,7 +939,11 @@ std::vector<glm::vec4> plant_targets(const RetargetPlan& plan, const DenseClip& 
       above_source(plan.source_pelvis);
       for (int j : plan.source_feet) above_source(j);
       for (size_t j = 0; j < nt; ++j)
-        if (target[j]) above_source(plan.driver[j]), above_source(plan.chord_to[j]);
+        if (target[j]) {
+          above_source(plan.driver[j]), above_source(plan.chord_to[j]);
+          if (plan.chord_from_next[j] >= 0) above_source(plan.chord_from_next[j]);
+          if (plan.chord_to_next[j] >= 0) above_source(plan.chord_to_next[j]);
+        }
       legs.target_world_late = target;
       legs.source_fk_joints.clear();
       for (int j = 0; j < plan.source_joints; ++j)

@@ -84,14 +84,15 @@ int pack_plan(const RetargetPlan& plan, PlanTables& t) {
     t.i.push_back(glm::ivec4(plan.target_parents[j], plan.driver[j], plan.chord_to[j], plan.target_preorder[j]));
     t.i.push_back(glm::ivec4(plan.target_preorder_end[j], plan.target_subtree_last[j], plan.target_world_late[j],
                              plan.target_world_used[j]));
+    t.i.push_back(glm::ivec4(plan.chord_from_next[j], plan.chord_to_next[j], 0, 0));
   }
   const int target_f = size(t.f);
   for (int j = 0; j < nt; ++j) {
     const Transform& r = plan.target_rest_local[j];
-    t.f.push_back(glm::vec4(r.translation, 0.0f));
+    t.f.push_back(glm::vec4(r.translation, plan.chord_from_t[j]));
     t.f.push_back(q4(r.rotation));
     t.f.push_back(glm::vec4(r.scale, 0.0f));
-    t.f.push_back(glm::vec4(plan.chord_rest[j], 0.0f));
+    t.f.push_back(glm::vec4(plan.chord_rest[j], plan.chord_to_t[j]));
     t.f.push_back(q4(plan.post[j]));
   }
   // The chains that solve, in the plan's order: the others cost the kernel a loop iteration per
@@ -179,8 +180,11 @@ RetargetPlan unpack_plan(const PlanTables& t, int header) {
     p.target_preorder_end.push_back(b.x), p.target_subtree_last.push_back(b.y);
     p.target_world_late.push_back(static_cast<std::uint8_t>(b.z));
     p.target_world_used.push_back(static_cast<std::uint8_t>(b.w));
+    const glm::ivec4 c = t.i[target_i + CS_TARGET_I_SLOTS * j + 2];
+    p.chord_from_next.push_back(c.x), p.chord_to_next.push_back(c.y);
     const int f = target_f + CS_TARGET_F_SLOTS * j;
     p.target_rest_local.push_back({glm::vec3(t.f[f]), quat(t.f[f + 1]), glm::vec3(t.f[f + 2])});
+    p.chord_from_t.push_back(t.f[f].w), p.chord_to_t.push_back(t.f[f + 3].w);
     p.chord_rest.push_back(glm::vec3(t.f[f + 3]));
     p.post.push_back(quat(t.f[f + 4]));
   }

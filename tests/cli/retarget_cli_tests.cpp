@@ -564,7 +564,8 @@ TEST(CliDevice, GpuAndCpuWriteTheSameMotion) {
   TempDir dir;
   if (!gpu_available(dir.file("probe.glb"))) GTEST_SKIP() << "no Vulkan device (CI=true makes this a failure)";
   // IK off: the backends agree to ~1e-6 of height (gpu_tests), so every BVH number (metres and
-  // degrees) agrees to 2e-3 (seen: 5e-4 degrees). IK auto: FABRIK's stopping test may stop an iteration apart; 0.05.
+  // degrees) agrees to 1e-2 (seen: 5e-4 degrees with joint-to-joint chords, 4.5e-3 on rigify's palms
+  // since their chords end between two of CMU's 1 cm finger joints). IK auto: FABRIK's stopping test may stop an iteration apart; 0.05.
   const std::string ik_off = dir.file("ik_off.json");
   write_all(ik_off, R"({"defaults":{"ik":"off"}})");
   for (const bool ik : {false, true}) {
@@ -586,7 +587,7 @@ TEST(CliDevice, GpuAndCpuWriteTheSameMotion) {
     double worst = 0.0;
     for (size_t k = 0; k < numbers[0].size(); ++k) worst = std::max(worst, std::abs(numbers[0][k] - numbers[1][k]));
     std::printf("cmu_01_01 -> rigify_human.bvh, IK %s: largest CPU-GPU difference of a BVH number %.3g\n", ik ? "auto" : "off", worst);
-    EXPECT_LT(worst, ik ? 0.05 : 2e-3);
+    EXPECT_LT(worst, ik ? 0.05 : 1e-2);
   }
 }
 

@@ -50,6 +50,10 @@ void expect_packed_fields_equal(const RetargetPlan& p, const RetargetPlan& u) {
   EXPECT_EQ(u.target_parents, p.target_parents);
   EXPECT_EQ(u.driver, p.driver);
   EXPECT_EQ(u.chord_to, p.chord_to);
+  EXPECT_EQ(u.chord_from_next, p.chord_from_next);
+  EXPECT_EQ(u.chord_to_next, p.chord_to_next);
+  EXPECT_EQ(u.chord_from_t, p.chord_from_t);
+  EXPECT_EQ(u.chord_to_t, p.chord_to_t);
   EXPECT_EQ(u.target_preorder, p.target_preorder);
   EXPECT_EQ(u.target_preorder_end, p.target_preorder_end);
   EXPECT_EQ(u.target_subtree_last, p.target_subtree_last);
