@@ -54,9 +54,10 @@
 
 // ---- per IK chain (the chains that solve, in the plan's order) ----
 // i: (first, count, source root, source end); (virtual control, iterations, anchor, solve 0|1);
-//    (solver, 0, 0, 0)
+//    (solver, target toe, source toe, 0): the toes when ChainSettings::toe_floor is on, else -1
 #define CS_CHAIN_I_SLOTS 3
-// f: (length ratio, source end rest height, target end rest height, d); (tolerance, 0, 0, 0)
+// f: (length ratio, source end rest height, target end rest height, d);
+//    (tolerance, source toe ground, target toe rest height, 0)
 #define CS_CHAIN_F_SLOTS 2
 #define CS_ANCHOR_RELATIVE 0
 #define CS_ANCHOR_WORLD 1

@@ -634,6 +634,35 @@ void main() {
                 target_feet_count, target_foot_rest_f, source_up, target_up, source_floor, target_floor,
                 pelvis_ratio * vertical_scale, target_pelvis);
 
+  // Toes follow the floor (ChainSettings::toe_floor), as retarget_frame: on planted frames the foot
+  // turns about the ankle toward the toe height the source's toe has above its floor.
+  for (int ci = 0; planting && ci < chain_count; ++ci) {
+    const ivec4 cs = plan_i(chain_i + CS_CHAIN_I_SLOTS * ci + 2);  // solver, target toe, source toe
+    const vec4 planted = plant[plant_row + ci];
+    if (cs.y < 0 || planted.w <= 0.0) continue;
+    const ivec4 ca = plan_i(chain_i + CS_CHAIN_I_SLOTS * ci);
+    const vec4 fb = plan_f(chain_f + CS_CHAIN_F_SLOTS * ci + 1);  // tolerance, source toe ground, target toe rest
+    const int ankle = packed_int(ik_joint_i, ca.x + ca.y - 1);
+    const mat4 ta = target_world(ankle);
+    const vec3 a = pos_of(ta);
+    const vec3 bone = pos_of(target_world(cs.y)) - a;
+    const float bone_length = length(bone);
+    vec3 across = bone - target_up * dot(bone, target_up);
+    if (!(bone_length > 0.0) || length(across) <= 1e-6 * bone_length) continue;
+    across = normalize(across);
+    const float source_above = dot(pos_of(sw_get(cs.z)), source_up) - fb.y;
+    const float toe_height = target_floor + fb.z + source_above * pelvis_ratio * vertical_scale;
+    const float drop = clamp(toe_height - dot(a, target_up), -bone_length, bone_length);
+    const vec3 wanted = across * sqrt(max(0.0, bone_length * bone_length - drop * drop)) + target_up * drop;
+    const vec3 blended = bone + (wanted - bone) * planted.w;
+    if (length(blended) < 1e-12) continue;
+    const vec4 swing = shortest_arc(bone, blended);
+    const mat4 pw = parent_world(ankle);
+    lr[ankle] = qnormalize(qmul(qmul(qinv(rot_of(pw)), swing), rot_of(ta)));
+    tw3[ankle] = mat4x3(affine_mul(pw, out_matrix(ankle)));
+    refresh_below(ankle);
+  }
+
   // Control joints follow their limbs rigidly.
   if (has(CS_FEATURE_CONTROLS)) follow_controls(control_i, control_f, control_count);
 

@@ -48,6 +48,13 @@ struct ChainSettings {
   // clip's contacts (retarget_clip's `contacts`); only for chains that solve.
   bool plant = true;
   int blend_frames = 4;
+  // Toes follow the floor (issue 12; off by default): while planted, the foot turns about the ankle
+  // in the vertical plane through it so that the toe joint is as high above the floor, from its rest
+  // height, as the source's toe is (scaled), blended by the plant's weight. Imitation copies the
+  // source foot's direction; where the ankles stand at other heights above the toes (CesiumMan's 5 %
+  // of height, CMU's 3 %) the toe then hangs 4-5 % of height above the floor. On, the evaluator's
+  // foot segment (ankle to toe) follows the floor instead of the source's direction.
+  bool toe_floor = false;
 };
 
 struct RootMotionSettings {
@@ -180,6 +187,13 @@ struct RetargetPlan {
     // Rest heights of the goal joints above each character's lowest rest joint (the floor anchor
     // moves the target's by the source's change from rest, scaled like the pelvis).
     float source_end_rest_height = 0.0f, target_end_rest_height = 0.0f;
+    // A leg's toe (the joint below the goal joint, the target's a child of it) on each side, or -1
+    // (ChainSettings::toe_floor): the target's rest height above its lowest rest joint, and the
+    // source toe's own ground, a height along the source's up (world units): the 5th percentile of
+    // its height over the clip (a BVH's T-pose foot need not rest flat), or without a clip the
+    // source's floor plus its rest height.
+    int target_toe = -1, source_toe = -1;
+    float source_toe_ground = 0.0f, target_toe_rest_height = 0.0f;
     bool virtual_end = false;
     int virtual_control = -1;  // the control (index into controls) whose joint is the virtual end, or -1
 
@@ -192,6 +206,7 @@ struct RetargetPlan {
     Anchor anchor = Anchor::kRelative;  // never kAuto
     bool plant = false;  // solves, and planting is on for it
     int blend_frames = 4;
+    bool toe_floor = false;  // plants, has toes on both sides, and ChainSettings::toe_floor
   };
   std::vector<IkChain> ik_chains;
   std::vector<int> ik_joints;

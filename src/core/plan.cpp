@@ -641,6 +641,18 @@ RetargetPlan compile(const Rig& source, const Rig& target, const ChainMapping& m
       ik.leg = tg.foot >= 0;
       ik.source_end_rest_height = glm::dot(world_pos(ss, ik.source_end), source.frame.up) - lowest_rest(ss, source.frame.up);
       ik.target_end_rest_height = glm::dot(world_pos(ts, nodes.back()), target.frame.up) - lowest_rest(ts, target.frame.up);
+      // The toes: the nodes after the ankles, when both legs have one and the target's is a child of
+      // its ankle (not a virtual end).
+      if (jp.target_ankle >= 0 && jp.source_ankle >= 0 && static_cast<size_t>(jp.target_ankle) + 1 < jp.target_nodes.size() &&
+          static_cast<size_t>(jp.source_ankle) + 1 < jp.source_nodes.size()) {
+        const int toe = jp.target_nodes[static_cast<size_t>(jp.target_ankle) + 1].front();
+        const int source_toe = jp.source_nodes[static_cast<size_t>(jp.source_ankle) + 1].back();
+        if (toe != tc.virtual_end && ts.parents[toe] == nodes.back() && !ss.end_site[source_toe]) {
+          ik.target_toe = toe, ik.source_toe = source_toe;
+          ik.source_toe_ground = glm::dot(world_pos(ss, source_toe), source.frame.up) - lowest_rest(ss, source.frame.up);  // a rest height until the floor is known
+          ik.target_toe_rest_height = glm::dot(world_pos(ts, toe), target.frame.up) - lowest_rest(ts, target.frame.up);
+        }
+      }
       plan.ik_joints.insert(plan.ik_joints.end(), nodes.begin(), nodes.end());
       plan.ik_chains.push_back(ik);
     }
@@ -769,6 +781,31 @@ RetargetPlan compile(const Rig& source, const Rig& target, const ChainMapping& m
   const bool source_grounded = std::abs(s_low) <= 0.05f * source.frame.height;
   const bool from_clip = settings.root.floor == FloorMode::kClip || (settings.root.floor == FloorMode::kAuto && !source_grounded);
   plan.source_floor = from_clip ? (source_clip ? clip_floor(ss, *source_clip, plan.source_up) : s_low) : 0.0f;
+  // The source toes' grounds (RetargetPlan::IkChain::source_toe_ground).
+  {
+    std::vector<int> toes;
+    for (const auto& c : plan.ik_chains)
+      if (c.source_toe >= 0) toes.push_back(c.source_toe);
+    std::vector<float> grounds;
+    if (source_clip && !toes.empty()) {
+      const DenseClip d = sample_dense(ss, *source_clip);
+      const std::vector<glm::mat4> w = world_transforms(ss, d);
+      for (int toe : toes) {
+        std::vector<float> h(static_cast<size_t>(d.frames));
+        for (int f = 0; f < d.frames; ++f) h[static_cast<size_t>(f)] = glm::dot(glm::vec3(w[static_cast<size_t>(f) * d.joints + toe][3]), plan.source_up);
+        if (h.empty()) break;
+        const size_t k = static_cast<size_t>(0.05 * static_cast<double>(h.size() - 1));
+        std::nth_element(h.begin(), h.begin() + static_cast<long>(k), h.end());
+        grounds.push_back(h[k]);
+      }
+    }
+    size_t next = 0;
+    for (auto& c : plan.ik_chains) {
+      if (c.source_toe < 0) continue;
+      c.source_toe_ground = grounds.size() == toes.size() ? grounds[next] : plan.source_floor + c.source_toe_ground;
+      ++next;
+    }
+  }
   plan.target_floor = 0.0f;
   if (plan.same_rig && settings.root.floor == FloorMode::kAuto && !source_grounded) plan.target_floor = plan.source_floor * plan.height_ratio;
   (void)t_low;
@@ -851,7 +888,10 @@ RetargetPlan compile(const Rig& source, const Rig& target, const ChainMapping& m
     }
     need(plan.source_pelvis);
     for (int j : plan.source_feet) need(j);
-    for (const auto& c : plan.ik_chains) need(c.source_root), need(c.source_end);
+    for (const auto& c : plan.ik_chains) {
+      need(c.source_root), need(c.source_end);
+      if (c.source_toe >= 0) need(c.source_toe);
+    }
     for (int j = ns - 1; j >= 0; --j)
       if (needed[j] && plan.source_parents[j] >= 0) needed[plan.source_parents[j]] = 1;
     for (int j = 0; j < ns; ++j) {
@@ -870,6 +910,7 @@ RetargetPlan compile(const Rig& source, const Rig& target, const ChainMapping& m
     use(plan.target_pelvis);
     for (int j : plan.target_feet) use(j);
     for (int j : plan.ik_joints) use(j);
+    for (const auto& c : plan.ik_chains) use(c.target_toe);
     for (const auto& c : plan.controls) use(c.joint), use(c.limb);
     for (const auto& a : plan.attachments) use(a.joint), use(a.to);
     for (int j = nt - 1; j >= 0; --j)
@@ -916,6 +957,7 @@ void apply_settings(RetargetPlan& plan, const RetargetSettings& settings) {
     chain.anchor = cs.anchor == Anchor::kAuto ? Anchor::kContact : cs.anchor;
     chain.plant = chain.solve && cs.plant;
     chain.blend_frames = std::max(0, cs.blend_frames);
+    chain.toe_floor = chain.plant && cs.toe_floor && chain.target_toe >= 0 && chain.source_toe >= 0;
   }
   const RootMotionSettings& rm = settings.root;
   plan.root_rules.foot_contact = rm.foot_contact && !plan.same_rig && !plan.target_feet.empty() && !plan.source_feet.empty();

@@ -603,6 +603,31 @@ void finish_frame(const RetargetPlan& plan, bool contact, const glm::mat4* sw, c
   // IK moved the feet (a goal scaled from the source's may lie below the floor): ground them again.
   // A vertical shift of the whole body, so no limb direction changes.
   if (solved && plan.root_rules.foot_contact) ground_feet();
+  // Toes follow the floor (ChainSettings::toe_floor): on planted frames the foot turns about the
+  // ankle, in the vertical plane through ankle and toe, toward the target toe's rest height plus the
+  // source toe's height above its own ground (scaled), by the plant's weight.
+  for (size_t ci = 0; plant && ci < plan.ik_chains.size(); ++ci) {
+    const RetargetPlan::IkChain& chain = plan.ik_chains[ci];
+    if (!chain.toe_floor || plant[ci].w <= 0.0f) continue;
+    const int ankle = plan.ik_joints[chain.first + chain.count - 1];
+    const glm::vec3 a = pos(tw[ankle]), toe = pos(tw[chain.target_toe]);
+    const glm::vec3 up = plan.target_up;
+    const glm::vec3 bone = toe - a;
+    const float length = glm::length(bone);
+    glm::vec3 flat = bone - up * glm::dot(bone, up);
+    if (!(length > 0.0f) || glm::length(flat) <= 1e-6f * length) continue;
+    flat = glm::normalize(flat);
+    const float source_above = glm::dot(pos(sw[chain.source_toe]), plan.source_up) - chain.source_toe_ground;
+    const float height = plan.target_floor + chain.target_toe_rest_height + source_above * plan.pelvis_ratio * plan.root_rules.vertical_scale;
+    const float drop = std::clamp(height - glm::dot(a, up), -length, length);
+    const glm::vec3 wanted = flat * std::sqrt(std::max(0.0f, length * length - drop * drop)) + up * drop;
+    const glm::vec3 blended = bone + (wanted - bone) * plant[ci].w;
+    if (glm::length(blended) < 1e-12f) continue;
+    const glm::quat swing = shortest_arc(bone, blended);
+    const glm::mat4& pw = parent_world(plan, tw, ankle);
+    out[ankle].rotation = glm::normalize(glm::inverse(rot(pw)) * swing * rot(tw[ankle]));
+    set_local(ankle, pw);
+  }
   // Control joints follow their limbs rigidly.
   follow_controls();
 }

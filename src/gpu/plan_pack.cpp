@@ -105,13 +105,13 @@ int pack_plan(const RetargetPlan& plan, PlanTables& t) {
     const auto& c = *chain;
     t.i.push_back(glm::ivec4(c.first, c.count, c.source_root, c.source_end));
     t.i.push_back(glm::ivec4(c.virtual_control, c.iterations, anchor_code(c.anchor), c.solve ? 1 : 0));
-    t.i.push_back(glm::ivec4(solver_code(c.solver), 0, 0, 0));
+    t.i.push_back(glm::ivec4(solver_code(c.solver), c.toe_floor ? c.target_toe : -1, c.toe_floor ? c.source_toe : -1, 0));
   }
   const int chain_f = size(t.f);
   for (const auto* chain : solving) {
     const auto& c = *chain;
     t.f.push_back(glm::vec4(c.length_ratio, c.source_end_rest_height, c.target_end_rest_height, c.d));
-    t.f.push_back(glm::vec4(c.tolerance, 0.0f, 0.0f, 0.0f));
+    t.f.push_back(glm::vec4(c.tolerance, c.source_toe_ground, c.target_toe_rest_height, 0.0f));
   }
   const int control_i = size(t.i);
   for (const auto& c : plan.controls) t.i.push_back(glm::ivec4(c.joint, c.limb, 0, 0));
@@ -200,6 +200,9 @@ RetargetPlan unpack_plan(const PlanTables& t, int header) {
     chain.solver = s.x == CS_SOLVER_CCD ? Solver::kCcd : s.x == CS_SOLVER_JACOBIAN ? Solver::kJacobian : Solver::kFabrik;
     chain.length_ratio = fa.x, chain.source_end_rest_height = fa.y, chain.target_end_rest_height = fa.z, chain.d = fa.w;
     chain.tolerance = fb.x;
+    chain.toe_floor = s.y >= 0;
+    chain.target_toe = s.y, chain.source_toe = s.z;
+    chain.source_toe_ground = fb.y, chain.target_toe_rest_height = fb.z;
     ik_joint_count = std::max(ik_joint_count, chain.first + chain.count);
     p.ik_chains.push_back(chain);
   }

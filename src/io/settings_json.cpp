@@ -104,16 +104,16 @@ class SettingsReader {
         else if (v == "floor") c.anchor = Anchor::kFloor;
         else if (v == "contact") c.anchor = Anchor::kContact;
         else fail(at, "unknown anchor '" + v + "' (expected auto, relative, world, floor or contact)");
-      } else if (key == "plant") {
+      } else if (key == "plant" || key == "toe_floor") {
         if (!value.is_boolean()) fail(at, "must be true or false, not " + std::string(value.type_name()));
-        c.plant = value.get<bool>();
+        (key == "plant" ? c.plant : c.toe_floor) = value.get<bool>();
       } else if (key == "blend_frames") {
         if (!value.is_number_integer()) fail(at, "must be an integer, not " + std::string(value.type_name()));
         const auto n = value.get<long long>();
         if (n < 0 || n > 1000) fail(at, "must be between 0 and 1000, not " + std::to_string(n));
         c.blend_frames = static_cast<int>(n);
       } else {
-        fail(at, "unknown key (expected ik, solver, iterations, tolerance, d, anchor, plant or blend_frames)");
+        fail(at, "unknown key (expected ik, solver, iterations, tolerance, d, anchor, plant, blend_frames or toe_floor)");
       }
     }
     return c;
@@ -255,7 +255,7 @@ const char* floor_name(FloorMode f) { return f == FloorMode::kWorld ? "world" : 
 json chain_json(const ChainSettings& c) {
   return {{"ik", ik_name(c.ik)},         {"solver", solver_name(c.solver)}, {"iterations", c.iterations},
           {"tolerance", float_json(c.tolerance)}, {"d", float_json(c.d)},  {"anchor", anchor_name(c.anchor)},
-          {"plant", c.plant},            {"blend_frames", c.blend_frames}};
+          {"plant", c.plant},            {"blend_frames", c.blend_frames},  {"toe_floor", c.toe_floor}};
 }
 
 }  // namespace

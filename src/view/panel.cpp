@@ -46,6 +46,8 @@ bool chain_controls(ChainSettings& c) {
   changed |= ImGui::SliderFloat("d (scaling blend)", &c.d, 0.0f, 1.0f, "%.2f");
   changed |= enum_combo("anchor", c.anchor, kAnchors);
   changed |= ImGui::Checkbox("planting", &c.plant);
+  ImGui::SameLine();
+  changed |= ImGui::Checkbox("toes on the floor", &c.toe_floor);
   changed |= ImGui::SliderInt("blend frames", &c.blend_frames, 0, 30);
   return changed;
 }

@@ -404,6 +404,61 @@ TEST(Planting, WideHipsTiltLessSoBothPlantedFeetStand) {
   EXPECT_EQ(r.plan.pelvis_roll_scale, 1.0f);
 }
 
+// Toes follow the floor (ChainSettings::toe_floor, off by default): CesiumMan's toe joint rests on
+// the floor under the front of its foot, 0.05 of its height below the ankle; CMU's toe joint, the
+// ball of the foot, 0.02-0.03 below its ankle. Imitation copies the CMU foot's direction, so
+// CesiumMan's foot tips up and its toe stands 0.04-0.05 of its height in the air on planted frames.
+// With toe_floor the foot turns about the ankle until the toe stands where the source's does.
+TEST(Planting, ToesFollowTheFloorWhenAsked) {
+  const auto s = testing::load("cmu_01_01.bvh");
+  const auto t = testing::load("cesiumman/CesiumMan.gltf");
+  const ChainMapping m = match_chains(s->rig, t->rig);
+  RetargetSettings toes;
+  toes.defaults.toe_floor = true;
+  const ClipWork off = prepare_clip(s->rig, t->rig, m, {}, s->character.clips[0], "cmu", "cesium").take();
+  const ClipWork on = prepare_clip(s->rig, t->rig, m, toes, s->character.clips[0], "cmu", "cesium").take();
+  const Skeleton& ts = t->character.skeleton;
+  const float h = t->rig.frame.height;
+  // Per leg, the median over full-weight planted frames of the toe's height above its rest height,
+  // the rest pose standing on the target's floor (its lowest rest joint at the floor, as the engine
+  // grounds it: CesiumMan's rest toes stand 0.015 of its height above the file's y = 0).
+  auto toe_lift = [&](const ClipWork& w, std::vector<float>& per_leg) {
+    const RetargetPlan& plan = w.plan;
+    float lowest = 3.4e38f;
+    for (int j = 0; j < ts.joint_count(); ++j)
+      if (!ts.end_site[j]) lowest = std::min(lowest, glm::dot(glm::vec3(ts.bind_world[j][3]), plan.target_up));
+    const std::vector<glm::vec4> table = plant_targets(plan, w.frames, w.contacts);
+    const DenseClip out = retarget_clip(plan, w.frames, 0, &w.contacts).take();
+    const std::vector<glm::mat4> world = world_transforms(ts, out);
+    for (size_t ci = 0; ci < plan.ik_chains.size(); ++ci) {
+      const auto& chain = plan.ik_chains[ci];
+      if (!chain.plant || chain.target_toe < 0) continue;
+      const float rest = glm::dot(glm::vec3(ts.bind_world[chain.target_toe][3]), plan.target_up) - lowest + plan.target_floor;
+      std::vector<float> lift;
+      for (int f = 0; f < w.frames.frames; ++f)
+        if (table[static_cast<size_t>(f) * plant_row(plan) + ci].w >= 1.0f)
+          lift.push_back((glm::dot(glm::vec3(world[static_cast<size_t>(f) * plan.target_joints + chain.target_toe][3]),
+                                   plan.target_up) - rest) / h);
+      if (lift.empty()) continue;
+      std::nth_element(lift.begin(), lift.begin() + static_cast<long>(lift.size() / 2), lift.end());
+      per_leg.push_back(lift[lift.size() / 2]);
+    }
+  };
+  std::vector<float> lifted, floored;
+  toe_lift(off, lifted);
+  toe_lift(on, floored);
+  ASSERT_EQ(lifted.size(), 2u);
+  ASSERT_EQ(floored.size(), 2u);
+  for (size_t k = 0; k < 2; ++k) {
+    std::printf("CesiumMan leg %zu: planted toe's median height above rest %.4f of height imitated, %.4f on the floor\n", k,
+                lifted[k], floored[k]);
+    EXPECT_GE(lifted[k], 0.03f);             // the toe in the air (measured 0.044-0.049)
+    EXPECT_LE(std::abs(floored[k]), 0.01f);  // on the floor (measured 0.003-0.006: the source toe's own roll)
+  }
+  EXPECT_FALSE(off.plan.ik_chains.empty());
+  for (const auto& c : off.plan.ik_chains) EXPECT_FALSE(c.toe_floor);  // off by default
+}
+
 }  // namespace
 }  // namespace chainshift
 

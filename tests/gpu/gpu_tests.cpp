@@ -772,6 +772,32 @@ TEST_F(Gpu, PlantedRealPairsEqualTheCpuAndDifferFromUnplanted) {
   worst.print("planted real pairs");
 }
 
+// Toes on the floor (ChainSettings::toe_floor) in the kernel: cmu_01_01 onto CesiumMan, whose toes
+// the option lowers by 0.04 of its height on planted frames, equals the CPU.
+TEST_F(Gpu, ToesOnTheFloorEqualTheCpu) {
+  const Loaded& s = character("cmu_01_01.bvh", reference_for("cmu_01_01.bvh"));
+  const Loaded& t = character("cesiumman/CesiumMan.gltf");
+  RetargetSettings toes;
+  toes.defaults.toe_floor = true;
+  const ClipWork work =
+      prepare_clip(s.rig, t.rig, match_chains(s.rig, t.rig), toes, clip_of(s, ""), "cmu", "cesium").take();
+  int toe_chains = 0;
+  for (const auto& c : work.plan.ik_chains) toe_chains += c.toe_floor;
+  ASSERT_EQ(toe_chains, 2);
+  const DenseClip cpu = retarget_clip(work.plan, work.frames, 0, &work.contacts).take();
+  const int id = retargeter().add_plan(work.plan).take();
+  ASSERT_TRUE(retargeter().on_gpu(id)) << retargeter().fallback_reason(id);
+  const auto out = retargeter().run({{id, &work.frames, 0, -1, &work.contacts}}).take();
+  const Difference d = compare(t.character.skeleton, cpu, out[0]);
+  EXPECT_TRUE(d.finite);
+  EXPECT_LE(d.position, kPositionTolerance) << "frame " << d.position_frame << " joint " << d.position_joint;
+  // CesiumMan's foot bone stands steep (its toe joint about 0.05 of its height under the ankle): the
+  // turn toward a toe height depends steeply on the positions, which agree to 1e-4 of height; the
+  // local rotations agree to 5e-3 rad (measured 1.3e-3) instead of the 1e-3 of the other cases.
+  EXPECT_LE(d.rotation, 5 * kRotationTolerance);
+  std::printf("  cmu_01_01 -> CesiumMan, toes on the floor: GPU-CPU %.3g of height, %.3g rad\n", d.position, d.rotation);
+}
+
 // Planting jobs of several plans in one submission, cut into frame ranges that start inside
 // contacts (the landing point is the contact's first frame, before the range), mixed with
 // unplanted jobs; and CCD and Jacobian DLS plans with contacts.

@@ -90,6 +90,13 @@ void expect_packed_fields_equal(const RetargetPlan& p, const RetargetPlan& u) {
     EXPECT_EQ(a.length_ratio, b.length_ratio);
     EXPECT_EQ(a.source_end_rest_height, b.source_end_rest_height);
     EXPECT_EQ(a.target_end_rest_height, b.target_end_rest_height);
+    EXPECT_EQ(a.toe_floor, b.toe_floor);
+    if (b.toe_floor) {
+      EXPECT_EQ(a.target_toe, b.target_toe);
+      EXPECT_EQ(a.source_toe, b.source_toe);
+      EXPECT_EQ(a.source_toe_ground, b.source_toe_ground);
+      EXPECT_EQ(a.target_toe_rest_height, b.target_toe_rest_height);
+    }
   }
   ASSERT_EQ(u.controls.size(), p.controls.size());
   for (size_t c = 0; c < p.controls.size(); ++c) {

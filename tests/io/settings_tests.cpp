@@ -241,6 +241,7 @@ TEST(Settings, WriterRoundTripsEveryField) {
   s.defaults.anchor = Anchor::kFloor;
   s.defaults.plant = false;
   s.defaults.blend_frames = 9;
+  s.defaults.toe_floor = true;
   ChainSettings leg = s.defaults;
   leg.ik = IkMode::kOff;
   leg.solver = Solver::kCcd;
@@ -278,6 +279,7 @@ TEST(Settings, WriterRoundTripsEveryField) {
     EXPECT_EQ(a.anchor, b.anchor);
     EXPECT_EQ(a.plant, b.plant);
     EXPECT_EQ(a.blend_frames, b.blend_frames);
+    EXPECT_EQ(a.toe_floor, b.toe_floor);
   };
   same_chain(r.defaults, s.defaults);
   ASSERT_EQ(r.chains.size(), 2u);
